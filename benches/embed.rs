@@ -1,0 +1,66 @@
+//! Embedder speed: model load (resolve with a fresh stamp + mmap + tokenizer),
+//! one 24-token query (tokenize + forward + pool), one 128-token text, and a
+//! batch of the 8 reference sentences. Needs the model (`impedancegpt model
+//! fetch`). Threads: set RAYON_NUM_THREADS to compare (candle's matmul uses it).
+//!
+//!     cargo bench --bench embed
+//!     RAYON_NUM_THREADS=1 cargo bench --bench embed
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use impedancegpt::rag::embed::Embedder;
+use impedancegpt::rag::model;
+use std::hint::black_box;
+
+/// The 24-token reference sentence (fixture sentence 0).
+const QUERY_24: &str = "There are 4 hard obstacles: 2 before the gate and 2 after the gate. \
+                        The obstacles are closely spaced.";
+/// 9 tokens a repetition; 14 repetitions + [CLS] [SEP] = 128 tokens.
+const UNIT_9: &str = "The drone arena has cylindrical stands and people.";
+
+fn texts() -> Vec<String> {
+    let fixture: serde_json::Value =
+        serde_json::from_str(include_str!("../tests/fixtures/minilm_reference.json"))
+            .expect("fixture parses");
+    fixture["sentences"]
+        .as_array()
+        .expect("sentences")
+        .iter()
+        .filter_map(|s| s["text"].as_str().map(String::from))
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let files = model::resolve(None).unwrap_or_else(|e| panic!("{e}"));
+    let embedder = Embedder::load(&files).unwrap_or_else(|e| panic!("{e}"));
+    let long = vec![UNIT_9; 14].join(" ");
+    assert_eq!(embedder.embed(QUERY_24).unwrap().tokens, 24);
+    assert_eq!(embedder.embed(&long).unwrap().tokens, 128);
+
+    c.bench_function("model_load", |b| {
+        b.iter(|| {
+            let files = model::resolve(None).unwrap();
+            black_box(Embedder::load(&files).unwrap())
+        })
+    });
+    c.bench_function("tokenize_24", |b| {
+        b.iter(|| black_box(embedder.tokenize(black_box(QUERY_24)).unwrap()))
+    });
+    c.bench_function("embed_24_tokens", |b| {
+        b.iter(|| black_box(embedder.embed(black_box(QUERY_24)).unwrap()))
+    });
+    c.bench_function("embed_128_tokens", |b| {
+        b.iter(|| black_box(embedder.embed(black_box(&long)).unwrap()))
+    });
+    let texts = texts();
+    let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
+    c.bench_function("embed_many_8_reference", |b| {
+        b.iter(|| black_box(embedder.embed_many(black_box(&refs)).unwrap()))
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30);
+    targets = bench
+}
+criterion_main!(benches);

@@ -1,0 +1,97 @@
+//! `retrieve`: a dry run of the RAG half — describe (from text, a scene file or
+//! lines of a file), embed, find the nearest scenario, print its parameters.
+
+use crate::cli::GlobalArgs;
+use crate::commands::common::load_retriever;
+use crate::describe;
+use crate::error;
+use crate::scene::Scene;
+use clap::ArgGroup;
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+#[command(group(ArgGroup::new("query").required(true).args(["text", "text_file", "scene"])))]
+pub struct RetrieveArgs {
+    /// The scene description to embed, e.g. "two humans before the gate".
+    #[arg(long)]
+    pub text: Option<String>,
+    /// A file with one query per non-empty line; prints one result per line
+    /// (JSON Lines with --json).
+    #[arg(long, value_name = "FILE")]
+    pub text_file: Option<PathBuf>,
+    /// A scene file: its ground truth is described, then retrieved.
+    #[arg(long, value_name = "S.json")]
+    pub scene: Option<PathBuf>,
+    /// How many nearest scenarios to list.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub top_k: u64,
+}
+
+pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
+    let top_k = args.top_k as usize;
+    // Validate cheap inputs before loading the model.
+    let mut observed = None;
+    let queries: Vec<String> = if let Some(t) = &args.text {
+        if t.trim().is_empty() {
+            return Err(error::input(anyhow::anyhow!("--text: the query is empty")));
+        }
+        vec![t.clone()]
+    } else if let Some(f) = &args.text_file {
+        let content = std::fs::read_to_string(f).map_err(|e| {
+            error::input(anyhow::anyhow!("{}: cannot read: {e}", f.display()))
+        })?;
+        let lines: Vec<String> = content
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .map(String::from)
+            .collect();
+        if lines.is_empty() {
+            return Err(error::input(anyhow::anyhow!(
+                "{}: holds no non-empty line to query",
+                f.display()
+            )));
+        }
+        lines
+    } else if let Some(s) = &args.scene {
+        let scene = Scene::load(s).map_err(error::input)?;
+        let features = describe::features(&scene);
+        observed = Some(observed_json(&scene, &features));
+        vec![describe::description(&features)]
+    } else {
+        return Err(error::input(anyhow::anyhow!(
+            "give one of --text, --text-file or --scene"
+        )));
+    };
+    let retriever = load_retriever(global)?;
+    for q in &queries {
+        let r = retriever.query(q, top_k)?;
+        if global.json {
+            let mut v = retriever.json(q, &r);
+            if let (Some(o), Some(map)) = (&observed, v.as_object_mut()) {
+                map.insert("observed".into(), o.clone());
+            }
+            println!("{}", serde_json::to_string(&v)?);
+        } else {
+            print!("{}", retriever.human(q, &r));
+        }
+    }
+    Ok(0)
+}
+
+/// The `observed` object of spec/cli.md for a scene's ground truth.
+pub fn observed_json(scene: &Scene, f: &describe::Features) -> serde_json::Value {
+    let mut v = serde_json::to_value(f).unwrap_or_default();
+    if let Some(map) = v.as_object_mut() {
+        map.insert(
+            "obstacles".into(),
+            scene
+                .obstacles
+                .iter()
+                .map(|o| json!({ "kind": o.kind, "label": o.label, "pos": o.pos }))
+                .collect(),
+        );
+    }
+    v
+}

@@ -1,0 +1,305 @@
+//! The leader's artificial potential field and the obstacle guard every
+//! reference passes through. The APF is the paper's: a unit attractive
+//! vector × k_att toward the goal and a repulsion
+//! k_rep·(1/D − 1/d₀)·(1/D)² away from each obstacle with D < d₀, here with D
+//! measured from the obstacle's radius + a drone margin (so a big person is
+//! avoided by their body, not their centre) and shrunk by a moving
+//! obstacle's approach. Added here: a tangential (circulation) term around
+//! obstacles that block the way, a stall detector that flips the circulation
+//! and wall-follows for a while, a repulsion fade near the goal, and the
+//! speed profile (cruise cap, braking to the goal). Owns the planner's
+//! memory (circulation sides, stall window); never touches followers.
+
+use super::config::ControlConfig;
+use super::ObstacleView;
+use crate::params::ObstacleKind;
+use nalgebra::Vector2;
+
+/// Closest D is clamped here so the 1/D² term stays finite (m).
+const D_MIN_M: f64 = 0.02;
+/// Escape mode: circulation × this, attraction × `ESCAPE_ATTRACTION`.
+const ESCAPE_TANGENT: f64 = 3.0;
+const ESCAPE_ATTRACTION: f64 = 0.3;
+
+/// Clearance `D` of a point from obstacle `o`'s keep-out circle (radius +
+/// `margin_m`), less `predict_s` × the obstacle's approach speed; and the
+/// outward unit normal. None when the point sits on the centre.
+pub fn clearance(
+    p: Vector2<f64>,
+    o: &ObstacleView,
+    margin_m: f64,
+    predict_s: f64,
+) -> Option<(f64, Vector2<f64>)> {
+    let r = p - o.pos_m;
+    let c = r.norm();
+    if c < 1e-9 {
+        return None;
+    }
+    let n = r / c;
+    let closing = o.vel_mps.dot(&n).max(0.0);
+    Some((c - o.radius_m - margin_m - closing * predict_s, n))
+}
+
+fn perp(n: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-n.y, n.x)
+}
+
+/// Speed cap at `p` from the soft obstacles around it: `soft_speed_mps`
+/// within `soft_slow_inner_m` of a soft surface, `cruise_mps` beyond
+/// `soft_slow_outer_m`, linear between.
+pub fn soft_speed_cap<'a>(
+    cfg: &ControlConfig,
+    p: Vector2<f64>,
+    cruise_mps: f64,
+    near: impl IntoIterator<Item = &'a ObstacleView>,
+) -> f64 {
+    let d = near
+        .into_iter()
+        .filter(|o| o.kind == ObstacleKind::Soft)
+        .map(|o| (p - o.pos_m).norm() - o.radius_m)
+        .fold(f64::INFINITY, f64::min);
+    let slow = cfg.soft_speed_mps.min(cruise_mps);
+    let u = ((d - cfg.soft_slow_inner_m) / (cfg.soft_slow_outer_m - cfg.soft_slow_inner_m))
+        .clamp(0.0, 1.0);
+    slow + (cruise_mps - slow) * u
+}
+
+/// The velocity guard: for each obstacle within d₀ of its keep-out circle,
+/// remove (progressively, fully at the circle) the part of `u` relative to
+/// the obstacle's motion that points into it, turning it tangential, and
+/// push back out of the circle if already inside.
+pub fn guard_velocity<'a>(
+    cfg: &ControlConfig,
+    p: Vector2<f64>,
+    mut u: Vector2<f64>,
+    near: impl IntoIterator<Item = &'a ObstacleView>,
+) -> Vector2<f64> {
+    const PUSH_OUT_PER_S: f64 = 2.0;
+    for o in near {
+        let Some((d, n)) = clearance(p, o, cfg.margin_m(o.kind), 0.0) else {
+            continue;
+        };
+        if d >= cfg.d0_m {
+            continue;
+        }
+        let mut rel = u - o.vel_mps;
+        let un = rel.dot(&n);
+        let lambda = (1.0 - d / cfg.d0_m).clamp(0.0, 1.0);
+        if un < 0.0 {
+            // Turn the inward part tangential, keeping the speed.
+            let t = perp(n);
+            let ut = rel.dot(&t);
+            let side = if ut >= 0.0 { 1.0 } else { -1.0 };
+            let un_new = (1.0 - lambda) * un;
+            let ut_new = side * (ut * ut + un * un - un_new * un_new).max(0.0).sqrt();
+            rel = n * un_new + t * ut_new;
+        }
+        if d < 0.0 {
+            rel += n * (-d * PUSH_OUT_PER_S);
+        }
+        u = rel + o.vel_mps;
+    }
+    u
+}
+
+/// What the leader's planner sees at one tick.
+#[derive(Debug, Clone, Copy)]
+pub struct LeaderInput<'a> {
+    pub t_s: f64,
+    pub pos_m: Vector2<f64>,
+    pub vel_mps: Vector2<f64>,
+    pub goal_m: Vector2<f64>,
+    pub goal_vel_mps: Vector2<f64>,
+    pub obstacles: &'a [ObstacleView],
+    /// Speed cap from the cruise limit, the waiting factor and soft obstacles.
+    pub speed_cap_mps: f64,
+}
+
+/// The leader's planner memory.
+#[derive(Debug, Clone, Default)]
+pub struct LeaderPlanner {
+    /// Circulation side (+1 counter-clockwise, −1 clockwise, 0 not chosen)
+    /// per obstacle index, kept while the obstacle stays within reach.
+    sides: Vec<f64>,
+    /// Default side for ties; flipped by every stall.
+    tie_side: f64,
+    window_t0_s: f64,
+    window_dist0_m: f64,
+    window_open: bool,
+    escape_until_s: f64,
+    stalls: u32,
+}
+
+impl LeaderPlanner {
+    pub fn new() -> Self {
+        LeaderPlanner {
+            tie_side: 1.0,
+            escape_until_s: f64::NEG_INFINITY,
+            ..Default::default()
+        }
+    }
+
+    /// True while escaping a detected stall.
+    pub fn escaping(&self, t_s: f64) -> bool {
+        t_s < self.escape_until_s
+    }
+
+    /// How many stalls have been detected so far.
+    pub fn stalls(&self) -> u32 {
+        self.stalls
+    }
+
+    /// The leader's desired velocity (before acceleration limit and guard).
+    pub fn desired_velocity(&mut self, cfg: &ControlConfig, inp: &LeaderInput) -> Vector2<f64> {
+        if self.sides.len() != inp.obstacles.len() {
+            self.sides.clear();
+            self.sides.resize(inp.obstacles.len(), 0.0);
+        }
+        let e = inp.goal_m - inp.pos_m;
+        let dist = e.norm();
+        self.watch_progress(cfg, inp.t_s, dist);
+        if dist < 1e-9 {
+            return inp.goal_vel_mps;
+        }
+        let to_goal = e / dist;
+        let escaping = self.escaping(inp.t_s);
+        let (att_w, tan_w) = if escaping {
+            (ESCAPE_ATTRACTION, cfg.k_tangent * ESCAPE_TANGENT)
+        } else {
+            (1.0, cfg.k_tangent)
+        };
+        // Near the goal the repulsion takes the GNRON form: the potential
+        // ½·k_rep·(1/D − 1/d₀)²·u², u = dist/goal_fade, whose gradient has the
+        // paper's term × u² plus a pull toward the goal, so the goal stays the
+        // minimum even beside an obstacle.
+        let u = (dist / cfg.goal_fade_m).min(1.0);
+        let mut push = Vector2::zeros();
+        for (j, o) in inp.obstacles.iter().enumerate() {
+            let Some((d, n)) = clearance(inp.pos_m, o, cfg.margin_m(o.kind), cfg.predict_s) else {
+                continue;
+            };
+            if d >= cfg.d0_m {
+                self.sides[j] = 0.0;
+                continue;
+            }
+            let dc = d.max(D_MIN_M);
+            let excess = 1.0 / dc - 1.0 / cfg.d0_m;
+            let mag = cfg.k_rep * excess / (dc * dc);
+            push += n * (mag * u * u);
+            if u < 1.0 {
+                push += to_goal * (cfg.k_rep * excess * excess * u / cfg.goal_fade_m);
+            }
+            let t = perp(n);
+            if self.sides[j] == 0.0 {
+                let s = t.dot(&to_goal) + 0.5 * t.dot(&inp.vel_mps);
+                self.sides[j] = if s.abs() < 1e-3 { self.tie_side } else { s.signum() };
+            }
+            // Circulate only as much as the obstacle stands in the way; when
+            // escaping, follow the obstacle's wall regardless.
+            let blocking = if escaping { 1.0 } else { (-n.dot(&to_goal)).max(0.0) };
+            push += t * (self.sides[j] * mag * tan_w * blocking * u * u);
+        }
+        let f = to_goal * (cfg.k_att * att_w) + push;
+        let Some(dir) = f.try_normalize(1e-12) else {
+            return Vector2::zeros();
+        };
+        let brake = (2.0 * 0.6 * cfg.max_accel_mps2 * dist).sqrt();
+        let approach = cfg.goal_gain_per_s * dist + inp.goal_vel_mps.norm();
+        dir * inp.speed_cap_mps.min(brake).min(approach)
+    }
+
+    fn watch_progress(&mut self, cfg: &ControlConfig, t_s: f64, dist_m: f64) {
+        if !self.window_open {
+            self.window_open = true;
+            self.window_t0_s = t_s;
+            self.window_dist0_m = dist_m;
+            return;
+        }
+        if t_s - self.window_t0_s < cfg.stall_window_s {
+            return;
+        }
+        let progress = self.window_dist0_m - dist_m;
+        if progress < cfg.stall_progress_m && dist_m > 0.3 && !self.escaping(t_s) {
+            self.stalls += 1;
+            self.escape_until_s = t_s + cfg.escape_s;
+            self.tie_side = -self.tie_side;
+            for s in &mut self.sides {
+                *s = -*s;
+            }
+        }
+        self.window_t0_s = t_s;
+        self.window_dist0_m = dist_m;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stand(x: f64, y: f64) -> ObstacleView {
+        ObstacleView {
+            pos_m: Vector2::new(x, y),
+            vel_mps: Vector2::zeros(),
+            radius_m: 0.1,
+            kind: ObstacleKind::Hard,
+        }
+    }
+
+    fn input<'a>(p: Vector2<f64>, obstacles: &'a [ObstacleView]) -> LeaderInput<'a> {
+        LeaderInput {
+            t_s: 0.0,
+            pos_m: p,
+            vel_mps: Vector2::zeros(),
+            goal_m: Vector2::new(2.0, 0.0),
+            goal_vel_mps: Vector2::zeros(),
+            obstacles,
+            speed_cap_mps: 1.0,
+        }
+    }
+
+    #[test]
+    fn free_space_heads_to_goal_at_cruise_and_brakes() {
+        let cfg = ControlConfig::default();
+        let mut pl = LeaderPlanner::new();
+        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-2.0, 0.0), &[]));
+        assert!((v - Vector2::new(1.0, 0.0)).norm() < 1e-12);
+        let v = pl.desired_velocity(&cfg, &input(Vector2::new(1.95, 0.0), &[]));
+        assert!(v.norm() <= 1.5 * 0.05 + 1e-12);
+    }
+
+    #[test]
+    fn an_obstacle_dead_ahead_is_circled_not_stalled_on() {
+        let cfg = ControlConfig::default();
+        let mut pl = LeaderPlanner::new();
+        let obs = [stand(0.0, 0.0)];
+        // Inside d0 of the keep-out circle, exactly on the line to the goal.
+        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-0.5, 0.0), &obs));
+        assert!(v.y.abs() > 0.3, "a sideways component gets around it: {v:?}");
+    }
+
+    #[test]
+    fn guard_removes_inward_velocity_at_the_circle() {
+        let cfg = ControlConfig::default();
+        let o = stand(0.0, 0.0);
+        let p = Vector2::new(-(0.1 + cfg.margin_hard_m), 0.0);
+        let u = guard_velocity(&cfg, p, Vector2::new(1.0, 0.0), [&o]);
+        assert!(u.x <= 1e-12, "no inward part left: {u:?}");
+        assert!((u.norm() - 1.0).abs() < 1e-9, "turned tangential, not lost");
+        // A moving obstacle approaching a still point pushes it away.
+        let mut m = o;
+        m.vel_mps = Vector2::new(-0.4, 0.0);
+        let u = guard_velocity(&cfg, p, Vector2::zeros(), [&m]);
+        assert!(u.x < -0.39, "{u:?}");
+    }
+
+    #[test]
+    fn soft_obstacles_cap_speed() {
+        let cfg = ControlConfig::default();
+        let mut h = stand(0.0, 0.0);
+        h.kind = ObstacleKind::Soft;
+        h.radius_m = 0.25;
+        assert_eq!(soft_speed_cap(&cfg, Vector2::new(0.5, 0.0), 1.0, [&h]), 0.5);
+        assert_eq!(soft_speed_cap(&cfg, Vector2::new(2.0, 0.0), 1.0, [&h]), 1.0);
+        assert_eq!(soft_speed_cap(&cfg, Vector2::new(0.5, 0.0), 1.0, [&stand(0.0, 0.0)]), 1.0);
+    }
+}

@@ -1,0 +1,284 @@
+//! The controller's settings ([`ControlConfig`]): control rate, the paper's
+//! APF gains and obstacle-link constants, speed and acceleration limits,
+//! safety margins, and the constants of this project's additions (obstacle
+//! link dynamics, the leader waiting for stretched links, the stall
+//! detector). `Default` gives the paper's values where the paper has one.
+//! Owns validation of the settings; nothing else. Pure.
+
+use super::impedance::LinkParams;
+use crate::params::ObstacleKind;
+
+/// Dynamics and reach of the temporary link a drone forms with one kind of
+/// obstacle (see `obstacle_link`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObstacleLinkConfig {
+    pub link: LinkParams,
+    /// Static deflection as a fraction of k_impF·r_imp (1 → up to 0.29 m).
+    pub gain: f64,
+}
+
+/// Every constant of the control laws. SI units; see each field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlConfig {
+    /// Control rate the mission calls `tick` at (Hz); the paper's simulation: 48.
+    pub control_hz: f64,
+    /// APF attractive gain on the unit vector to the goal (paper: 1.5).
+    pub k_att: f64,
+    /// APF repulsive gain (paper: 1.5).
+    pub k_rep: f64,
+    /// APF influence distance d₀ beyond the keep-out circle (paper: 0.45 m).
+    pub d0_m: f64,
+    /// Tangential (circulation) gain around a blocking obstacle, × the
+    /// repulsive magnitude; escapes the APF's local minima.
+    pub k_tangent: f64,
+    /// Drone margin added to a hard obstacle's radius for the APF and the
+    /// velocity guard: D is measured from radius + margin.
+    pub margin_hard_m: f64,
+    /// Same for a soft (alive) obstacle; keeps drones well off people.
+    pub margin_soft_m: f64,
+    /// Minimum clearance from a hard obstacle's surface enforced on every
+    /// final target (the safety stage).
+    pub clearance_hard_m: f64,
+    /// Same for soft obstacles (the 0.3 m around a person, plus tracking slack).
+    pub clearance_soft_m: f64,
+    /// How far ahead a moving obstacle's approach is anticipated by the APF (s).
+    pub predict_s: f64,
+    /// How far the drone lags its reference (s): the safety stage grows a
+    /// moving obstacle's keep-out disc by its approach speed × this.
+    pub tracking_lag_s: f64,
+    /// Cruise speed of the leader's reference (m/s).
+    pub max_speed_mps: f64,
+    /// Top speed of a follower's reference (m/s): it may overshoot the leader.
+    pub follower_max_speed_mps: f64,
+    /// Speed cap near soft obstacles (m/s), within `soft_slow_inner_m` of
+    /// their surface, blending back to full speed at `soft_slow_outer_m`.
+    pub soft_speed_mps: f64,
+    pub soft_slow_inner_m: f64,
+    pub soft_slow_outer_m: f64,
+    /// Acceleration limit of the leader's reference (m/s²); followers get 1.5×.
+    pub max_accel_mps2: f64,
+    /// Hard speed limit on every reference, applied by the safety stage (m/s).
+    pub safety_speed_mps: f64,
+    /// Gain of the final approach (1/s): speed ≤ gain · distance to goal.
+    pub goal_gain_per_s: f64,
+    /// Within this distance of the goal the repulsion takes the GNRON form
+    /// (fades quadratically and pulls toward the goal), so an obstacle beside
+    /// the goal cannot hold the leader off it.
+    pub goal_fade_m: f64,
+    /// Obstacle-link reach r_imp, from the obstacle's surface (paper: 0.65 m).
+    pub r_imp_m: f64,
+    /// Obstacle-link deflection factor k_impF (paper: 0.45).
+    pub k_imp_f: f64,
+    pub soft_link: ObstacleLinkConfig,
+    pub hard_link: ObstacleLinkConfig,
+    /// Largest offset a follower's link may stretch to (m).
+    pub max_stretch_m: f64,
+    /// The leader waits for its followers: above `stretch_free_m` of link
+    /// stretch its speed falls linearly, reaching `min_leader_speed_frac`
+    /// of cruise at `stretch_stop_m`.
+    pub stretch_free_m: f64,
+    pub stretch_stop_m: f64,
+    pub min_leader_speed_frac: f64,
+    /// Drone–drone separation between references (m, centre to centre;
+    /// reduced to 90 % of the formation's own spacing if that is smaller).
+    pub drone_sep_m: f64,
+    /// Gain of the drone–drone repulsion (1/s).
+    pub k_sep_per_s: f64,
+    /// Geofence: the arena shrunk by this margin (m), and the ceiling lowered by
+    /// `ceiling_margin_m`.
+    pub geofence_margin_m: f64,
+    pub ceiling_margin_m: f64,
+    /// A reference never runs further than this from its drone (m).
+    pub leash_m: f64,
+    /// Stall detector: less than `stall_progress_m` of progress toward the
+    /// goal in `stall_window_s` → escape (flip circulation, wall-follow) for
+    /// `escape_s`.
+    pub stall_window_s: f64,
+    pub stall_progress_m: f64,
+    pub escape_s: f64,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        ControlConfig {
+            control_hz: 48.0,
+            k_att: 1.5,
+            k_rep: 1.5,
+            d0_m: 0.45,
+            k_tangent: 1.0,
+            margin_hard_m: 0.15,
+            margin_soft_m: 0.40,
+            clearance_hard_m: 0.10,
+            clearance_soft_m: 0.34,
+            predict_s: 0.5,
+            tracking_lag_s: 0.25,
+            max_speed_mps: 1.0,
+            follower_max_speed_mps: 1.4,
+            soft_speed_mps: 0.5,
+            soft_slow_inner_m: 0.6,
+            soft_slow_outer_m: 1.0,
+            max_accel_mps2: 2.5,
+            safety_speed_mps: 1.5,
+            goal_gain_per_s: 1.5,
+            goal_fade_m: 0.5,
+            r_imp_m: 0.65,
+            k_imp_f: 0.45,
+            soft_link: ObstacleLinkConfig {
+                link: LinkParams {
+                    mass: 2.0,
+                    stiffness: 3.0,
+                    damping: 4.0,
+                },
+                gain: 1.0,
+            },
+            hard_link: ObstacleLinkConfig {
+                link: LinkParams {
+                    mass: 0.5,
+                    stiffness: 20.0,
+                    damping: 6.0,
+                },
+                gain: 0.5,
+            },
+            max_stretch_m: 1.0,
+            stretch_free_m: 0.1,
+            stretch_stop_m: 0.5,
+            min_leader_speed_frac: 0.3,
+            drone_sep_m: 0.3,
+            k_sep_per_s: 3.0,
+            geofence_margin_m: 0.05,
+            ceiling_margin_m: 0.3,
+            leash_m: 0.6,
+            stall_window_s: 2.0,
+            stall_progress_m: 0.15,
+            escape_s: 3.0,
+        }
+    }
+}
+
+/// A setting that cannot work (non-finite, non-positive, or inconsistent).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("control setting {field} = {value} is invalid: {why}")]
+pub struct ConfigError {
+    pub field: &'static str,
+    pub value: f64,
+    pub why: &'static str,
+}
+
+impl ControlConfig {
+    /// The APF/guard margin for an obstacle kind.
+    pub fn margin_m(&self, kind: ObstacleKind) -> f64 {
+        match kind {
+            ObstacleKind::Hard => self.margin_hard_m,
+            ObstacleKind::Soft => self.margin_soft_m,
+        }
+    }
+
+    /// The clearance the safety stage enforces for an obstacle kind.
+    pub fn clearance_m(&self, kind: ObstacleKind) -> f64 {
+        match kind {
+            ObstacleKind::Hard => self.clearance_hard_m,
+            ObstacleKind::Soft => self.clearance_soft_m,
+        }
+    }
+
+    /// The nominal control period (s).
+    pub fn dt_s(&self) -> f64 {
+        1.0 / self.control_hz
+    }
+
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let positive = [
+            ("control_hz", self.control_hz),
+            ("k_att", self.k_att),
+            ("d0_m", self.d0_m),
+            ("max_speed_mps", self.max_speed_mps),
+            ("follower_max_speed_mps", self.follower_max_speed_mps),
+            ("soft_speed_mps", self.soft_speed_mps),
+            ("max_accel_mps2", self.max_accel_mps2),
+            ("safety_speed_mps", self.safety_speed_mps),
+            ("goal_gain_per_s", self.goal_gain_per_s),
+            ("goal_fade_m", self.goal_fade_m),
+            ("r_imp_m", self.r_imp_m),
+            ("max_stretch_m", self.max_stretch_m),
+            ("leash_m", self.leash_m),
+            ("stall_window_s", self.stall_window_s),
+        ];
+        let non_negative = [
+            ("k_rep", self.k_rep),
+            ("k_tangent", self.k_tangent),
+            ("margin_hard_m", self.margin_hard_m),
+            ("margin_soft_m", self.margin_soft_m),
+            ("clearance_hard_m", self.clearance_hard_m),
+            ("clearance_soft_m", self.clearance_soft_m),
+            ("predict_s", self.predict_s),
+            ("tracking_lag_s", self.tracking_lag_s),
+            ("soft_slow_inner_m", self.soft_slow_inner_m),
+            ("k_imp_f", self.k_imp_f),
+            ("soft_link.gain", self.soft_link.gain),
+            ("hard_link.gain", self.hard_link.gain),
+            ("stretch_free_m", self.stretch_free_m),
+            ("min_leader_speed_frac", self.min_leader_speed_frac),
+            ("drone_sep_m", self.drone_sep_m),
+            ("k_sep_per_s", self.k_sep_per_s),
+            ("geofence_margin_m", self.geofence_margin_m),
+            ("ceiling_margin_m", self.ceiling_margin_m),
+            ("stall_progress_m", self.stall_progress_m),
+            ("escape_s", self.escape_s),
+        ];
+        for (field, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ConfigError { field, value, why: "must be finite and > 0" });
+            }
+        }
+        for (field, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ConfigError { field, value, why: "must be finite and ≥ 0" });
+            }
+        }
+        let bad = |field, value, why| Err(ConfigError { field, value, why });
+        if self.soft_slow_outer_m <= self.soft_slow_inner_m {
+            return bad("soft_slow_outer_m", self.soft_slow_outer_m, "must exceed soft_slow_inner_m");
+        }
+        if self.stretch_stop_m <= self.stretch_free_m {
+            return bad("stretch_stop_m", self.stretch_stop_m, "must exceed stretch_free_m");
+        }
+        if self.min_leader_speed_frac > 1.0 {
+            return bad("min_leader_speed_frac", self.min_leader_speed_frac, "must be ≤ 1");
+        }
+        for (field, c, m) in [
+            ("clearance_hard_m", self.clearance_hard_m, self.margin_hard_m),
+            ("clearance_soft_m", self.clearance_soft_m, self.margin_soft_m),
+        ] {
+            if c > m {
+                return bad(field, c, "must not exceed the APF margin of its kind");
+            }
+        }
+        for (name, l) in [("soft_link", self.soft_link.link), ("hard_link", self.hard_link.link)] {
+            if let Err(e) = l.validate() {
+                return Err(ConfigError { field: name, value: e.value, why: "link mass, stiffness and damping must be > 0" });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_has_the_paper_values() {
+        let c = ControlConfig::default();
+        assert!(c.validate().is_ok());
+        assert_eq!((c.k_att, c.k_rep, c.d0_m), (1.5, 1.5, 0.45));
+        assert_eq!((c.r_imp_m, c.k_imp_f, c.control_hz), (0.65, 0.45, 48.0));
+    }
+
+    #[test]
+    fn rejects_inconsistent_settings() {
+        let c = ControlConfig { clearance_soft_m: 0.5, ..Default::default() };
+        assert_eq!(c.validate().unwrap_err().field, "clearance_soft_m");
+        let c = ControlConfig { control_hz: f64::NAN, ..Default::default() };
+        assert_eq!(c.validate().unwrap_err().field, "control_hz");
+    }
+}

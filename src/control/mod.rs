@@ -1,0 +1,204 @@
+//! The swarm's control laws, one pure tick at a time: an APF leader, followers
+//! on impedance links, temporary obstacle links, drone–drone separation, and a
+//! safety stage that always runs last. Owns the controller's state (link ODEs,
+//! references, the stall detector); it never talks to a drone, reads a file or
+//! looks at the clock: time and dt come in with every [`TickInput`].
+//!
+//! # Using it
+//! ```text
+//! let mut ctl = SwarmController::new(params, followers, ControlConfig::default(),
+//!                                    leader_start_m, altitude_m)?;
+//! // place follower k at leader_start_m + ctl.slot_offsets()[k] before take-off
+//! loop at cfg.control_hz:
+//!     obstacle_views(&scene, t_s, &mut obstacles);   // obstacles + gate posts at t
+//!     ctl.tick(&TickInput { t_s, dt_s, leader, followers: &f, goal_m: scene.goal_at(t_s),
+//!                           obstacles: &obstacles, arena: &scene.arena }, &mut out);
+//!     send Setpoint::Position { pos_m: out.targets_m[i], .. } to drone i (0 = leader)
+//! ```
+//! `out.targets_m[i]` is a smooth *reference*, integrated from the previous
+//! reference (never a jump off the measured position); a real Crazyflie's
+//! position setpoint has no velocity feed-forward, so the onboard PID tracks
+//! this point directly. `out.ref_vel_mps` is the reference's velocity.
+//!
+//! # The laws (one tick)
+//! 1. **Leader** (`apf`): the paper's APF — unit attraction × 1.5 toward the
+//!    goal, repulsion 1.5·Σ(1/D − 1/d₀)/D² for obstacles (gate posts
+//!    included) with D measured from the obstacle's radius + a drone margin
+//!    and shrunk by a moving obstacle's approach, d₀ = 0.45 m — plus a
+//!    tangential term around obstacles that block the way and a stall
+//!    detector that flips it and wall-follows. Speed: cruise cap × the
+//!    link-stretch factor (below), slower near soft obstacles, braking to
+//!    the goal (≤ √(2·a·dist), ≤ gain·dist); acceleration limited.
+//! 2. **Followers** (`impedance`, `formation`): slot oᵢ on a circle of radius
+//!    c (the retrieved separation) at 90° + 2πi/N. The follower's reference
+//!    is a virtual mass tied to its slot sᵢ = leader + oᵢ:
+//!    m·Δẍ + d·Δẋ + k·Δx = F_ext with Δx = reference − slot − deflection and
+//!    F_ext = −F·v_leader − m·a_leader: the leader's drag, F × its velocity as
+//!    in the paper's code (the formation trails by F·v/k), plus the inertial
+//!    force of the slot's accelerating frame. Integrated exactly (matrix
+//!    exponential, stable for every m, k, d > 0 at any rate). Stiff, light
+//!    links follow the leader's accelerations with overshoot; heavy, soft
+//!    links lag and smooth. |Δx| ≤ `max_stretch_m`.
+//!    Whatever the guard and the safety stage change is written back into
+//!    Δx, so a blocked follower stretches its link and rejoins with the
+//!    link's own dynamics (slowly when soft, snappily when stiff).
+//! 3. **The leader waits**: its speed falls linearly from cruise at
+//!    `stretch_free_m` of the largest |Δx| to `min_leader_speed_frac` of it
+//!    at `stretch_stop_m`. Soft links (large F/k) stretch more, so a soft
+//!    swarm flies slower: the hard/soft speed difference comes from the
+//!    parameters through the link dynamics. Independently, every drone is
+//!    capped at `soft_speed_mps` near soft obstacles (the obstacle kinds
+//!    nearby, not the parameters).
+//! 4. **Obstacle links** (`obstacle_link`): within r_imp = 0.65 m of an
+//!    obstacle's surface a follower's target is pushed away by up to
+//!    gain·k_impF·r_imp (0.29 m for soft, half for hard) through a second
+//!    ODE per kind (soft: heavy and slow; hard: light and quick).
+//! 5. **Separation**: references repel within `drone_sep_m` (found with
+//!    `grid`, so a tick is O(N)).
+//! 6. **Guard**: a velocity filter removes, progressively within d₀, the part
+//!    of each reference's velocity (relative to a moving obstacle) that heads
+//!    into an obstacle's keep-out circle, turning it tangential.
+//! 7. **Safety, always last** (`safety`): speed limit on the step, projection
+//!    out of every obstacle's radius + clearance (+ its approach), geofence
+//!    (arena − margin, ceiling − margin), a leash to the measured drone, and
+//!    no NaN: a non-finite result holds the last good target.
+
+pub mod apf;
+pub mod config;
+pub mod formation;
+pub mod grid;
+pub mod impedance;
+pub mod obstacle_link;
+pub mod safety;
+mod swarm;
+
+pub use config::{ConfigError, ControlConfig, ObstacleLinkConfig};
+pub use swarm::SwarmController;
+
+use crate::params::ObstacleKind;
+use crate::scene::{Arena, Scene};
+use nalgebra::{Vector2, Vector3};
+
+/// A drone as measured (world frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentState {
+    pub pos_m: Vector3<f64>,
+    pub vel_mps: Vector3<f64>,
+}
+
+/// An obstacle as the controller sees it at one instant: centre, velocity,
+/// body radius and kind. Gate posts are hard obstacles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObstacleView {
+    pub pos_m: Vector2<f64>,
+    pub vel_mps: Vector2<f64>,
+    pub radius_m: f64,
+    pub kind: ObstacleKind,
+}
+
+/// What one tick needs. `followers` holds the followers' measured states in
+/// slot order (entries beyond the controller's count are ignored; missing
+/// or non-finite ones are treated as unknown).
+#[derive(Debug, Clone, Copy)]
+pub struct TickInput<'a> {
+    pub t_s: f64,
+    pub dt_s: f64,
+    pub leader: AgentState,
+    pub followers: &'a [AgentState],
+    pub goal_m: Vector2<f64>,
+    pub obstacles: &'a [ObstacleView],
+    pub arena: &'a Arena,
+}
+
+/// What one tick produces, indexed [leader, follower 0, follower 1, …].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TickOutput {
+    /// Position setpoints (m): the references the drones track.
+    pub targets_m: Vec<Vector3<f64>>,
+    /// The references' velocities (m/s).
+    pub ref_vel_mps: Vec<Vector3<f64>>,
+    /// Current obstacle-link deflection of each target (m); 0 for the leader.
+    pub deflection_m: Vec<f64>,
+    /// Impedance-link stretch |Δx| of each follower (m); 0 for the leader.
+    pub stretch_m: Vec<f64>,
+    /// The leader's stall detector has it escaping a local minimum.
+    pub stalled: bool,
+    /// False when this tick's input was unusable (bad dt) and the last
+    /// targets were held.
+    pub fresh: bool,
+}
+
+/// Errors constructing a controller.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("impedance params.{field} = {value} must be finite and > 0")]
+    Params { field: &'static str, value: f64 },
+    #[error("{what} must be finite, found {value}")]
+    NotFinite { what: &'static str, value: f64 },
+}
+
+/// The scene's obstacles at time `t_s`, with their velocities along their
+/// paths, followed by the gate posts as hard obstacles. Clears `out` first.
+pub fn obstacle_views(scene: &Scene, t_s: f64, out: &mut Vec<ObstacleView>) {
+    out.clear();
+    for (i, o) in scene.obstacles.iter().enumerate() {
+        let vel = o.path.as_deref().map_or(Vector2::zeros(), |p| path_velocity(p, t_s));
+        out.push(ObstacleView {
+            pos_m: scene.obstacle_at(i, t_s),
+            vel_mps: vel,
+            radius_m: o.radius,
+            kind: o.kind,
+        });
+    }
+    if let Some(g) = &scene.gate {
+        for p in g.posts {
+            out.push(ObstacleView {
+                pos_m: Vector2::new(p[0], p[1]),
+                vel_mps: Vector2::zeros(),
+                radius_m: g.post_radius,
+                kind: ObstacleKind::Hard,
+            });
+        }
+    }
+}
+
+/// Velocity along `[t, x, y]` waypoints at `t_s` (zero before the first and
+/// from the last waypoint on).
+pub fn path_velocity(path: &[[f64; 3]], t_s: f64) -> Vector2<f64> {
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if t_s >= a[0] && t_s < b[0] {
+            let dt = b[0] - a[0];
+            return Vector2::new(b[1] - a[1], b[2] - a[2]) / dt;
+        }
+    }
+    Vector2::zeros()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn views_carry_path_velocity_and_gate_posts() {
+        let text = r#"{ "version": 1, "name": "t",
+          "arena": { "min": [-2.0, -2.0], "max": [2.0, 2.0], "ceiling": 2.5 },
+          "start": [-1.5, 0.0], "goal": [1.5, 0.0],
+          "gate": { "posts": [[0.0, 0.6], [0.0, -0.6]], "post_radius": 0.05 },
+          "swarm": { "followers": 2 },
+          "obstacles": [ { "kind": "soft", "label": "human", "pos": [0.5, 1.0], "radius": 0.25,
+                           "path": [[0.0, 0.5, 1.0], [4.0, 0.5, -1.0]] } ] }"#;
+        let scene = Scene::from_json_str(text, "t").unwrap();
+        let mut v = Vec::new();
+        obstacle_views(&scene, 1.0, &mut v);
+        assert_eq!(v.len(), 3);
+        assert!((v[0].pos_m - Vector2::new(0.5, 0.5)).norm() < 1e-12);
+        assert!((v[0].vel_mps - Vector2::new(0.0, -0.5)).norm() < 1e-12);
+        assert_eq!(v[1].kind, ObstacleKind::Hard);
+        assert_eq!(v[2].radius_m, 0.05);
+        obstacle_views(&scene, 9.0, &mut v);
+        assert_eq!(v[0].vel_mps, Vector2::zeros());
+    }
+}

@@ -1,0 +1,180 @@
+//! The safety stage, run last on every reference every tick: a speed limit
+//! on the step, projection out of every obstacle's keep-out disc (radius +
+//! clearance), the geofence (arena shrunk by a margin; altitude below the
+//! ceiling) and a NaN guard that holds the last good target. Also the
+//! velocity-level fence guard that lets a reference slide along the fence.
+//! Owns no state; it must not plan (it only ever moves a target the least it
+//! can to make it safe).
+
+use crate::scene::Arena;
+use nalgebra::Vector2;
+
+/// The flyable rectangle for references and the flight height.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fence {
+    pub min_m: Vector2<f64>,
+    pub max_m: Vector2<f64>,
+    pub z_m: f64,
+}
+
+impl Fence {
+    /// The arena shrunk by `margin_m` (collapsing to its centre line if the
+    /// arena is narrower than twice the margin); the altitude kept below
+    /// `ceiling − ceiling_margin_m` and above 0.
+    pub fn new(arena: &Arena, margin_m: f64, ceiling_margin_m: f64, altitude_m: f64) -> Fence {
+        let (mut min, mut max) = (Vector2::zeros(), Vector2::zeros());
+        for a in 0..2 {
+            let (lo, hi) = (arena.min[a], arena.max[a]);
+            if hi - lo > 2.0 * margin_m {
+                min[a] = lo + margin_m;
+                max[a] = hi - margin_m;
+            } else {
+                min[a] = 0.5 * (lo + hi);
+                max[a] = min[a];
+            }
+        }
+        let top = arena.ceiling - ceiling_margin_m;
+        let z = if altitude_m.is_finite() { altitude_m.min(top) } else { top };
+        Fence { min_m: min, max_m: max, z_m: z.max(0.0) }
+    }
+
+    pub fn clamp(&self, p: Vector2<f64>) -> Vector2<f64> {
+        Vector2::new(
+            p.x.clamp(self.min_m.x, self.max_m.x),
+            p.y.clamp(self.min_m.y, self.max_m.y),
+        )
+    }
+
+    /// Drop the components of `v` that would carry `p` out through a side
+    /// of the fence it touches, so a reference slides along the fence.
+    pub fn guard_velocity(&self, p: Vector2<f64>, mut v: Vector2<f64>) -> Vector2<f64> {
+        const TOUCH_M: f64 = 1e-6;
+        for a in 0..2 {
+            if (p[a] <= self.min_m[a] + TOUCH_M && v[a] < 0.0)
+                || (p[a] >= self.max_m[a] - TOUCH_M && v[a] > 0.0)
+            {
+                v[a] = 0.0;
+            }
+        }
+        v
+    }
+}
+
+/// A keep-out disc: no target may lie inside it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disc {
+    pub centre_m: Vector2<f64>,
+    pub radius_m: f64,
+}
+
+/// How deep `p` is inside the deepest disc (0 when clear of all).
+pub fn violation_m(p: Vector2<f64>, discs: &[Disc]) -> f64 {
+    discs
+        .iter()
+        .map(|d| d.radius_m - (p - d.centre_m).norm())
+        .fold(0.0, f64::max)
+}
+
+/// Make `candidate` safe, starting from the previous (safe) target `prev_m`:
+/// cap the step at `max_speed_mps · dt_s`, push it out of every disc along
+/// the line from the disc's centre (alternating with the fence a few times),
+/// clamp into the fence. A non-finite candidate holds `prev_m`; so does a
+/// case with no safe point nearby, when `prev_m` is the less unsafe one.
+pub fn safe_target(
+    prev_m: Vector2<f64>,
+    candidate_m: Vector2<f64>,
+    dt_s: f64,
+    max_speed_mps: f64,
+    discs: &[Disc],
+    fence: &Fence,
+) -> Vector2<f64> {
+    if !(candidate_m.x.is_finite() && candidate_m.y.is_finite()) {
+        return prev_m;
+    }
+    let mut p = candidate_m;
+    let step = p - prev_m;
+    let max_step = max_speed_mps * dt_s;
+    let n = step.norm();
+    if n > max_step && n > 0.0 {
+        p = prev_m + step * (max_step / n);
+    }
+    for _ in 0..4 {
+        p = fence.clamp(p);
+        let mut moved = false;
+        for d in discs {
+            let r = p - d.centre_m;
+            let c = r.norm();
+            if c < d.radius_m {
+                // Out along the centre→point line; at the centre, toward prev.
+                let dir = r
+                    .try_normalize(1e-12)
+                    .or_else(|| (prev_m - d.centre_m).try_normalize(1e-12))
+                    .unwrap_or_else(|| Vector2::new(1.0, 0.0));
+                p = d.centre_m + dir * (d.radius_m + 1e-9);
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    p = fence.clamp(p);
+    if !(p.x.is_finite() && p.y.is_finite()) {
+        return prev_m;
+    }
+    let bad = violation_m(p, discs);
+    if bad > 1e-9 && violation_m(prev_m, discs) < bad {
+        return prev_m;
+    }
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn arena() -> Arena {
+        Arena { min: [-1.0, -1.0], max: [1.0, 1.0], ceiling: 2.0 }
+    }
+
+    #[test]
+    fn fence_shrinks_and_caps_altitude() {
+        let f = Fence::new(&arena(), 0.1, 0.3, 1.9);
+        assert_eq!(f.clamp(Vector2::new(5.0, -5.0)), Vector2::new(0.9, -0.9));
+        assert!((f.z_m - 1.7).abs() < 1e-12);
+        let v = f.guard_velocity(Vector2::new(0.9, 0.0), Vector2::new(1.0, 1.0));
+        assert_eq!(v, Vector2::new(0.0, 1.0));
+    }
+
+    #[test]
+    fn nan_holds_the_last_good_target() {
+        let f = Fence::new(&arena(), 0.1, 0.3, 1.0);
+        let prev = Vector2::new(0.2, 0.3);
+        let p = safe_target(prev, Vector2::new(f64::NAN, 0.0), 0.02, 1.5, &[], &f);
+        assert_eq!(p, prev);
+    }
+
+    proptest! {
+        /// Wherever the candidate is, the result is inside the fence, within
+        /// the speed limit of prev (unless a disc had to push it), and outside
+        /// every disc whenever prev was.
+        #[test]
+        fn result_is_fenced_and_clear(
+            prev in (-0.9f64..0.9, -0.9f64..0.9),
+            cand in (-3.0f64..3.0, -3.0f64..3.0),
+            discs in prop::collection::vec(((-1.0f64..1.0, -1.0f64..1.0), 0.05f64..0.3), 0..3),
+        ) {
+            let f = Fence::new(&arena(), 0.1, 0.3, 1.0);
+            let discs: Vec<Disc> = discs.into_iter()
+                .map(|((x, y), r)| Disc { centre_m: Vector2::new(x, y), radius_m: r }).collect();
+            let prev = f.clamp(Vector2::new(prev.0, prev.1));
+            let p = safe_target(prev, Vector2::new(cand.0, cand.1), 1.0 / 48.0, 1.5, &discs, &f);
+            prop_assert!(p == f.clamp(p));
+            prop_assert!(violation_m(p, &discs) <= violation_m(prev, &discs) + 1e-9);
+            if discs.is_empty() {
+                prop_assert!((p - prev).norm() <= 1.5 / 48.0 + 1e-12);
+            }
+        }
+    }
+}

@@ -1,0 +1,475 @@
+//! [`SwarmController`]: one control tick for the whole swarm (the order of
+//! the stages is documented in `control`'s module doc). Owns the references,
+//! the link ODE states and the scratch buffers that keep a tick
+//! allocation-free; the laws themselves live in the sibling modules.
+
+use super::apf::{self, LeaderInput, LeaderPlanner};
+use super::config::ControlConfig;
+use super::formation;
+use super::grid::Grid;
+use super::impedance::{LinkModel, LinkParams, LinkState};
+use super::obstacle_link::{Deflection, Demand, ObstacleLinks};
+use super::safety::{self, Disc, Fence};
+use super::{ControlError, ObstacleView, TickInput, TickOutput};
+use crate::params::ImpedanceParams;
+use crate::scene::Arena;
+use nalgebra::{Vector2, Vector3};
+
+/// A reference: where a drone is told to be, and how fast that point moves.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Ref {
+    p: Vector2<f64>,
+    v: Vector2<f64>,
+}
+
+/// The swarm controller: leader APF, follower impedance links, obstacle
+/// links, separation and safety. Create once per mission, tick at the
+/// control rate.
+#[derive(Debug, Clone)]
+pub struct SwarmController {
+    cfg: ControlConfig,
+    params: ImpedanceParams,
+    altitude_m: f64,
+    leader_start_m: Vector2<f64>,
+    slots: Vec<Vector2<f64>>,
+    sep_m: f64,
+    link: LinkModel,
+    obstacle_links: ObstacleLinks,
+    leader: Ref,
+    /// The leader's planned (acceleration-limited) velocity.
+    leader_plan_v: Vector2<f64>,
+    followers: Vec<Ref>,
+    links: Vec<LinkState>,
+    deflections: Vec<Deflection>,
+    planner: LeaderPlanner,
+    prev_goal_m: Option<Vector2<f64>>,
+    started: bool,
+    // Scratch, reused every tick.
+    obstacle_pts: Vec<Vector2<f64>>,
+    obstacle_grid: Grid,
+    /// Query radius that finds every obstacle able to affect a drone.
+    near_reach_m: f64,
+    drone_pts: Vec<Vector2<f64>>,
+    drone_grid: Grid,
+    near: Vec<ObstacleView>,
+    discs: Vec<Disc>,
+    staged: Vec<Ref>,
+}
+
+impl SwarmController {
+    /// A controller for one leader and `followers` followers flying the
+    /// retrieved `params` (every field used: m, k, d in the link ODE, F in its
+    /// forcing, c as the formation radius). `leader_start_m` and
+    /// `altitude_m` place the references until the first tick measures the
+    /// drones.
+    pub fn new(
+        params: ImpedanceParams,
+        followers: usize,
+        cfg: ControlConfig,
+        leader_start_m: Vector2<f64>,
+        altitude_m: f64,
+    ) -> Result<Self, ControlError> {
+        cfg.validate()?;
+        for (field, value) in params.fields() {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ControlError::Params { field, value });
+            }
+        }
+        for (what, value) in [
+            ("leader_start_m.x", leader_start_m.x),
+            ("leader_start_m.y", leader_start_m.y),
+            ("altitude_m", altitude_m),
+        ] {
+            if !value.is_finite() {
+                return Err(ControlError::NotFinite { what, value });
+            }
+        }
+        let link_params = LinkParams {
+            mass: params.mass,
+            stiffness: params.stiffness,
+            damping: params.damping,
+        };
+        let dt = cfg.dt_s();
+        let link = LinkModel::new(link_params, dt).map_err(|e| ControlError::Params {
+            field: e.field,
+            value: e.value,
+        })?;
+        let obstacle_links = ObstacleLinks::new(&cfg, dt).map_err(|e| ControlError::Params {
+            field: e.field,
+            value: e.value,
+        })?;
+        let mut slots = Vec::with_capacity(followers);
+        formation::slot_offsets(followers, params.separation, &mut slots);
+        let sep_m = cfg
+            .drone_sep_m
+            .min(0.9 * formation::min_spacing_m(followers, params.separation));
+        let leader = Ref { p: leader_start_m, v: Vector2::zeros() };
+        Ok(SwarmController {
+            cfg,
+            params,
+            altitude_m,
+            leader_start_m,
+            followers: slots.iter().map(|o| Ref { p: leader_start_m + o, v: Vector2::zeros() }).collect(),
+            links: vec![LinkState::default(); followers],
+            deflections: vec![Deflection::default(); followers],
+            staged: Vec::with_capacity(followers),
+            drone_pts: Vec::with_capacity(followers + 1),
+            slots,
+            sep_m,
+            link,
+            obstacle_links,
+            leader,
+            leader_plan_v: Vector2::zeros(),
+            planner: LeaderPlanner::new(),
+            prev_goal_m: None,
+            started: false,
+            obstacle_pts: Vec::new(),
+            obstacle_grid: Grid::new(),
+            near_reach_m: 0.0,
+            drone_grid: Grid::new(),
+            near: Vec::new(),
+            discs: Vec::new(),
+        })
+    }
+
+    /// Formation slots relative to the leader, one per follower: place
+    /// follower k at `leader_start + slot_offsets()[k]` before take-off.
+    pub fn slot_offsets(&self) -> &[Vector2<f64>] {
+        &self.slots
+    }
+
+    /// Where to put the drones before take-off, [leader, followers…]: the
+    /// leader's start and its slots, each clamped into the geofence of
+    /// `arena` (a slot may fall outside a small arena).
+    pub fn start_positions(&self, arena: &Arena) -> Vec<Vector2<f64>> {
+        let fence = Fence::new(arena, self.cfg.geofence_margin_m, self.cfg.ceiling_margin_m, self.altitude_m);
+        std::iter::once(self.leader_start_m)
+            .chain(self.slots.iter().map(|o| self.leader_start_m + o))
+            .map(|p| fence.clamp(p))
+            .collect()
+    }
+
+    pub fn config(&self) -> &ControlConfig {
+        &self.cfg
+    }
+
+    pub fn params(&self) -> &ImpedanceParams {
+        &self.params
+    }
+
+    /// Number of stalls the leader's detector has seen.
+    pub fn stalls(&self) -> u32 {
+        self.planner.stalls()
+    }
+
+    /// One control tick. Allocation-free after the first call (for a fixed
+    /// number of obstacles).
+    pub fn tick(&mut self, inp: &TickInput, out: &mut TickOutput) {
+        let fence = Fence::new(
+            inp.arena,
+            self.cfg.geofence_margin_m,
+            self.cfg.ceiling_margin_m,
+            self.altitude_m,
+        );
+        let dt = inp.dt_s;
+        if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) || !inp.t_s.is_finite() {
+            self.write(out, &fence, inp.t_s, false);
+            return;
+        }
+        self.ensure_models(dt);
+        if !self.started {
+            self.start(inp);
+        }
+        self.leash(inp);
+        let goal = self.goal(inp, &fence, dt);
+        self.index_obstacles(inp.obstacles);
+        self.drone_pts.clear();
+        self.drone_pts.push(self.leader.p);
+        self.drone_pts.extend(self.followers.iter().map(|r| r.p));
+        self.drone_grid.rebuild(&self.drone_pts, self.sep_m);
+
+        let leader_prev = self.leader;
+        let a_leader = self.step_leader(inp, &fence, goal, dt);
+        for i in 0..self.followers.len() {
+            let r = self.step_follower(i, inp, &fence, leader_prev.p, a_leader, dt);
+            self.staged.push(r);
+        }
+        for (r, s) in self.followers.iter_mut().zip(self.staged.drain(..)) {
+            *r = s;
+        }
+        self.write(out, &fence, inp.t_s, true);
+    }
+
+    fn ensure_models(&mut self, dt: f64) {
+        if (self.link.dt_s() - dt).abs() > 1e-12 {
+            if let Ok(m) = LinkModel::new(*self.link.params(), dt) {
+                self.link = m;
+            }
+        }
+        if (self.obstacle_links.dt_s() - dt).abs() > 1e-12 {
+            if let Ok(m) = ObstacleLinks::new(&self.cfg, dt) {
+                self.obstacle_links = m;
+            }
+        }
+    }
+
+    /// First tick: references start where the drones are (when measured).
+    fn start(&mut self, inp: &TickInput) {
+        self.started = true;
+        self.leader = Ref { p: xy(&inp.leader.pos_m).unwrap_or(self.leader_start_m), v: Vector2::zeros() };
+        self.leader_plan_v = Vector2::zeros();
+        for (i, r) in self.followers.iter_mut().enumerate() {
+            let slot = self.leader.p + self.slots[i];
+            let p = inp.followers.get(i).and_then(|s| xy(&s.pos_m)).unwrap_or(slot);
+            *r = Ref { p, v: Vector2::zeros() };
+            self.links[i] = LinkState { x_m: p - slot, v_mps: Vector2::zeros() };
+            self.links[i].saturate(self.cfg.max_stretch_m);
+        }
+    }
+
+    /// Keep every reference within `leash_m` of its measured drone.
+    fn leash(&mut self, inp: &TickInput) {
+        let leash = self.cfg.leash_m;
+        let pull = |r: &mut Ref, meas: Option<Vector2<f64>>| {
+            if let Some(m) = meas {
+                let d = r.p - m;
+                let n = d.norm();
+                if n > leash {
+                    r.p = m + d * (leash / n);
+                }
+            }
+        };
+        pull(&mut self.leader, xy(&inp.leader.pos_m));
+        for (i, r) in self.followers.iter_mut().enumerate() {
+            pull(r, inp.followers.get(i).and_then(|s| xy(&s.pos_m)));
+        }
+    }
+
+    /// The goal clamped into the fence (the last good one if not finite),
+    /// and its velocity estimated from the previous tick.
+    fn goal(&mut self, inp: &TickInput, fence: &Fence, dt: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let g = if inp.goal_m.x.is_finite() && inp.goal_m.y.is_finite() {
+            fence.clamp(inp.goal_m)
+        } else {
+            self.prev_goal_m.unwrap_or(self.leader.p)
+        };
+        let v = self
+            .prev_goal_m
+            .map_or(Vector2::zeros(), |p| cap_norm((g - p) / dt, self.cfg.max_speed_mps));
+        self.prev_goal_m = Some(g);
+        (g, v)
+    }
+
+    /// Bucket the obstacles; cell = the farthest any obstacle acts.
+    fn index_obstacles(&mut self, obstacles: &[ObstacleView]) {
+        self.obstacle_pts.clear();
+        self.obstacle_pts.extend(obstacles.iter().map(|o| o.pos_m));
+        let reach = obstacles.iter().map(|o| self.reach_m(o)).fold(0.0, f64::max);
+        self.near_reach_m = reach;
+        self.obstacle_grid.rebuild(&self.obstacle_pts, reach);
+    }
+
+    /// Farthest from its centre that obstacle `o` affects anything.
+    fn reach_m(&self, o: &ObstacleView) -> f64 {
+        let c = &self.cfg;
+        let apf = c.margin_m(o.kind) + c.d0_m + c.predict_s * o.vel_mps.norm();
+        o.radius_m + apf.max(c.r_imp_m).max(c.soft_slow_outer_m)
+    }
+
+    /// Gather the obstacles that can affect a drone at `p` into `self.near`
+    /// and their keep-out discs into `self.discs`.
+    fn gather(&mut self, obstacles: &[ObstacleView], p: Vector2<f64>) {
+        let Self { obstacle_grid, obstacle_pts, near, discs, cfg, near_reach_m, .. } = self;
+        near.clear();
+        discs.clear();
+        let reach = *near_reach_m;
+        obstacle_grid.for_each_within(obstacle_pts, p, reach, |j, _| {
+            if let Some(o) = obstacles.get(j) {
+                near.push(*o);
+            }
+        });
+        for o in near.iter() {
+            discs.push(keep_out(cfg, o, p));
+        }
+    }
+
+    /// Move the leader's reference; returns its acceleration this tick.
+    fn step_leader(
+        &mut self,
+        inp: &TickInput,
+        fence: &Fence,
+        (goal, goal_vel): (Vector2<f64>, Vector2<f64>),
+        dt: f64,
+    ) -> Vector2<f64> {
+        let cfg = self.cfg;
+        let prev = self.leader;
+        let stretch = self.links.iter().map(|l| l.x_m.norm()).fold(0.0, f64::max);
+        let wait = 1.0
+            - (1.0 - cfg.min_leader_speed_frac)
+                * ((stretch - cfg.stretch_free_m) / (cfg.stretch_stop_m - cfg.stretch_free_m))
+                    .clamp(0.0, 1.0);
+        let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.max_speed_mps * wait, inp.obstacles);
+        let v_des = self.planner.desired_velocity(
+            &cfg,
+            &LeaderInput {
+                t_s: inp.t_s,
+                pos_m: prev.p,
+                vel_mps: prev.v,
+                goal_m: goal,
+                goal_vel_mps: goal_vel,
+                obstacles: inp.obstacles,
+                speed_cap_mps: cap,
+            },
+        );
+        // The planned velocity is the state (acceleration-limited); the
+        // reactive terms (separation, guard) act on top of it each tick
+        // without accumulating into it.
+        let plan = self.leader_plan_v + cap_norm(v_des - self.leader_plan_v, cfg.max_accel_mps2 * dt);
+        self.leader_plan_v = plan;
+        let mut v = plan + self.separation_push(0, prev.p);
+        v = apf::guard_velocity(&cfg, prev.p, v, inp.obstacles);
+        v = cap_norm(fence.guard_velocity(prev.p, v), cfg.safety_speed_mps);
+        self.discs.clear();
+        for o in inp.obstacles {
+            self.discs.push(keep_out(&cfg, o, prev.p));
+        }
+        let p = safety::safe_target(prev.p, prev.p + v * dt, dt, cfg.safety_speed_mps, &self.discs, fence);
+        let v_new = (p - prev.p) / dt;
+        self.leader = Ref { p, v: v_new };
+        cap_norm((v_new - prev.v) / dt, 4.0 * cfg.max_accel_mps2)
+    }
+
+    /// Move follower `i`'s reference (returned, committed after all moved).
+    fn step_follower(
+        &mut self,
+        i: usize,
+        inp: &TickInput,
+        fence: &Fence,
+        leader_prev_m: Vector2<f64>,
+        a_leader: Vector2<f64>,
+        dt: f64,
+    ) -> Ref {
+        let cfg = self.cfg;
+        let prev = self.followers[i];
+        let slot = self.slots[i];
+        self.gather(inp.obstacles, prev.p);
+        // The link offset is whatever separates the reference from its slot
+        // and deflection (so the leash and last tick's constraints count).
+        let defl_prev = self.deflections[i].offset_m();
+        self.links[i].x_m = prev.p - (leader_prev_m + slot) - defl_prev;
+        let mut demand = Demand::default();
+        for o in &self.near {
+            self.obstacle_links.add_demand(prev.p, o, &mut demand);
+        }
+        self.obstacle_links.step(&mut self.deflections[i], &demand);
+        let v_leader = self.leader.v;
+        let f_ext = -v_leader * self.params.force - a_leader * self.params.mass;
+        self.link.step(&mut self.links[i], f_ext);
+        self.links[i].saturate(cfg.max_stretch_m);
+        if !self.links[i].is_finite() {
+            self.links[i] = LinkState::default();
+        }
+        let defl = self.deflections[i];
+        let free = self.leader.p + slot + self.links[i].x_m + defl.offset_m();
+
+        let mut v = (free - prev.p) / dt + self.separation_push(i + 1, prev.p);
+        let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.follower_max_speed_mps, &self.near);
+        v = cap_norm(v, cap);
+        v = prev.v + cap_norm(v - prev.v, 1.5 * cfg.max_accel_mps2 * dt);
+        v = apf::guard_velocity(&cfg, prev.p, v, &self.near);
+        v = cap_norm(fence.guard_velocity(prev.p, v), cfg.safety_speed_mps);
+        let p = safety::safe_target(prev.p, prev.p + v * dt, dt, cfg.safety_speed_mps, &self.discs, fence);
+
+        // What the constraints changed goes back into the link: the offset
+        // takes the new position, and the velocity into the constraint is
+        // removed (an inelastic stop), so a blocked follower stretches its
+        // link and rejoins with the link's own dynamics.
+        let corr = p - free;
+        let link = &mut self.links[i];
+        link.x_m += corr;
+        if let Some(n) = corr.try_normalize(1e-12) {
+            let v_abs = v_leader + link.v_mps + defl.rate_mps();
+            let into = v_abs.dot(&n);
+            if into < 0.0 {
+                link.v_mps -= n * into;
+            }
+        }
+        Ref { p, v: (p - prev.p) / dt }
+    }
+
+    /// Repulsion of reference `me` (0 = leader) from the others within the
+    /// separation distance (previous positions, so the order of updates does
+    /// not matter).
+    fn separation_push(&self, me: usize, p: Vector2<f64>) -> Vector2<f64> {
+        let mut push = Vector2::zeros();
+        let sep = self.sep_m;
+        if sep <= 0.0 {
+            return push;
+        }
+        self.drone_grid.for_each_within(&self.drone_pts, p, sep, |j, d| {
+            if j == me {
+                return;
+            }
+            let away = match (p - self.drone_pts[j]).try_normalize(1e-12) {
+                Some(n) => n,
+                // Coincident: split deterministically by index.
+                None => {
+                    let a = (me as f64 - j as f64).signum();
+                    Vector2::new(a, 0.0)
+                }
+            };
+            push += away * (self.cfg.k_sep_per_s * (sep - d));
+        });
+        push
+    }
+
+    fn write(&self, out: &mut TickOutput, fence: &Fence, t_s: f64, fresh: bool) {
+        let n = self.followers.len() + 1;
+        out.targets_m.clear();
+        out.ref_vel_mps.clear();
+        out.deflection_m.clear();
+        out.stretch_m.clear();
+        out.targets_m.reserve(n);
+        let z = fence.z_m;
+        let all = std::iter::once((&self.leader, None)).chain(
+            self.followers
+                .iter()
+                .zip(self.links.iter().zip(&self.deflections))
+                .map(|(r, ld)| (r, Some(ld))),
+        );
+        for (r, ld) in all {
+            out.targets_m.push(Vector3::new(r.p.x, r.p.y, z));
+            out.ref_vel_mps.push(Vector3::new(r.v.x, r.v.y, 0.0));
+            let (defl, stretch) = ld.map_or((0.0, 0.0), |(l, d)| (d.offset_m().norm(), l.x_m.norm()));
+            out.deflection_m.push(defl);
+            out.stretch_m.push(stretch);
+        }
+        out.stalled = self.planner.escaping(t_s);
+        out.fresh = fresh;
+    }
+}
+
+/// The keep-out disc the safety stage enforces around `o` for a drone at
+/// `p`: radius + clearance of its kind + its approach × the tracking lag.
+fn keep_out(cfg: &ControlConfig, o: &ObstacleView, p: Vector2<f64>) -> Disc {
+    let closing = (p - o.pos_m)
+        .try_normalize(1e-12)
+        .map_or(0.0, |n| o.vel_mps.dot(&n).max(0.0));
+    Disc {
+        centre_m: o.pos_m,
+        radius_m: o.radius_m + cfg.clearance_m(o.kind) + closing * cfg.tracking_lag_s,
+    }
+}
+
+fn xy(p: &Vector3<f64>) -> Option<Vector2<f64>> {
+    (p.x.is_finite() && p.y.is_finite()).then(|| Vector2::new(p.x, p.y))
+}
+
+fn cap_norm(v: Vector2<f64>, max: f64) -> Vector2<f64> {
+    let n = v.norm();
+    if n > max && n > 0.0 {
+        v * (max / n)
+    } else {
+        v
+    }
+}

@@ -1,0 +1,422 @@
+//! Flight metrics from a trajectory log and its scene (spec/cli.md, the
+//! `simulate` JSON). Pure: no I/O, no filtering of the recorded data.
+//!
+//! Rules, in one place:
+//! - Only *airborne* samples (z > [`AIRBORNE_MIN_Z_M`]) count for clearances,
+//!   drone distances and collisions, so drones resting on the ground before
+//!   take-off or after landing are not contacts.
+//! - Obstacles are vertical cylinders: clearance is the *horizontal* distance
+//!   from a drone's centre to the obstacle's centre at that sample's time
+//!   (obstacles may move along their path) minus the obstacle's radius.
+//! - Gate posts are hard obstacles (radius `gate.post_radius`) for clearance
+//!   and collisions, although the description does not count them.
+//! - Drone distance is the 3-D distance between two drones' centres at the
+//!   same tick (sample index).
+//! - A collision is a contact *event*: a drone–obstacle pair going from
+//!   clearance ≥ 0 to clearance < 0, or a drone–drone pair going from centres
+//!   ≥ [`DRONE_CONTACT_M`] apart to closer. A contact lasting many samples is
+//!   one collision for that pair; leaving and touching again is a second one.
+//! - Speeds are the norm of the recorded velocity, raw (never smoothed or
+//!   clipped), over every sample; non-finite samples are skipped.
+
+use super::trajectory::{Role, Trajectory};
+use crate::params::ObstacleKind;
+use crate::scene::Scene;
+use nalgebra::Vector2;
+use std::collections::HashSet;
+
+/// Below this height (m) a drone is on the ground and not counted.
+pub const AIRBORNE_MIN_Z_M: f64 = 0.05;
+/// Two drones whose centres are closer than this (m) have collided.
+pub const DRONE_CONTACT_M: f64 = 0.1;
+
+/// What a flight achieved and how close it came to things.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Metrics {
+    pub reached_goal: bool,
+    pub time_to_goal_s: Option<f64>,
+    /// Drone–obstacle plus drone–drone contact events.
+    pub collisions: u32,
+    pub collisions_obstacle: u32,
+    pub collisions_drone: u32,
+    /// Smallest surface clearance to a hard obstacle or gate post (None if none).
+    pub min_clearance_hard_m: Option<f64>,
+    /// Smallest surface clearance to a soft obstacle (None if none).
+    pub min_clearance_soft_m: Option<f64>,
+    /// Smallest centre distance between two airborne drones (None if < 2 drones).
+    pub min_drone_distance_m: Option<f64>,
+    pub max_speed_leader_mps: f64,
+    /// Largest speed of any follower (0 when there are none).
+    pub max_speed_followers_mps: f64,
+    /// Mean obstacle-link deflection over the airborne samples with an
+    /// active link (`deflection_m > 0`), all drones; 0 when no link formed.
+    pub mean_deflection_m: f64,
+    pub max_deflection_m: f64,
+    /// Time of the last sample.
+    pub duration_s: f64,
+}
+
+/// Compute every metric. `goal_reached_at_s` is the mission's own verdict
+/// (when the leader reached the goal); see [`goal_arrival_s`] to derive it.
+pub fn metrics(scene: &Scene, traj: &Trajectory, goal_reached_at_s: Option<f64>) -> Metrics {
+    let obstacles = Obstacles::of(scene);
+    let (collisions_obstacle, min_hard, min_soft) = obstacle_pass(&obstacles, scene, traj);
+    let (collisions_drone, min_drones) = drone_pass(traj);
+    let (mut lead, mut foll) = (0.0_f64, 0.0_f64);
+    let (mut defl_sum, mut defl_n, mut defl_max) = (0.0, 0_u64, 0.0_f64);
+    for (d, samples) in traj.samples.iter().enumerate() {
+        let leader = traj.role(d) == Role::Leader;
+        for s in samples {
+            let v = s.vel_mps;
+            let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            if speed.is_finite() {
+                if leader {
+                    lead = lead.max(speed);
+                } else {
+                    foll = foll.max(speed);
+                }
+            }
+            if airborne(s.pos_m) && s.deflection_m.is_finite() && s.deflection_m > 0.0 {
+                defl_sum += s.deflection_m;
+                defl_n += 1;
+                defl_max = defl_max.max(s.deflection_m);
+            }
+        }
+    }
+    Metrics {
+        reached_goal: goal_reached_at_s.is_some(),
+        time_to_goal_s: goal_reached_at_s,
+        collisions: collisions_obstacle.saturating_add(collisions_drone),
+        collisions_obstacle,
+        collisions_drone,
+        min_clearance_hard_m: min_hard,
+        min_clearance_soft_m: min_soft,
+        min_drone_distance_m: min_drones,
+        max_speed_leader_mps: lead,
+        max_speed_followers_mps: foll,
+        mean_deflection_m: if defl_n > 0 {
+            defl_sum / defl_n as f64
+        } else {
+            0.0
+        },
+        max_deflection_m: defl_max,
+        duration_s: traj.duration_s(),
+    }
+}
+
+/// The metric fields of the `simulate` JSON (spec/cli.md); the caller adds
+/// `scene`, `retrieval` and `outputs`.
+pub fn metrics_json(m: &Metrics) -> serde_json::Value {
+    serde_json::json!({
+        "reached_goal": m.reached_goal,
+        "time_to_goal_s": m.time_to_goal_s,
+        "collisions": m.collisions,
+        "min_clearance_m": {
+            "hard": m.min_clearance_hard_m,
+            "soft": m.min_clearance_soft_m,
+            "drones": m.min_drone_distance_m,
+        },
+        "max_speed_mps": { "leader": m.max_speed_leader_mps, "followers": m.max_speed_followers_mps },
+        "mean_deflection_m": m.mean_deflection_m,
+    })
+}
+
+/// Time of the first leader sample within `tolerance_m` (horizontally) of
+/// the goal at that time, if any (spec/scene.md: the mission ends when the
+/// leader is within 0.1 m of the goal).
+pub fn goal_arrival_s(scene: &Scene, traj: &Trajectory, tolerance_m: f64) -> Option<f64> {
+    let leader = traj.roles.iter().position(|r| *r == Role::Leader)?;
+    traj.samples.get(leader)?.iter().find_map(|s| {
+        let g = scene.goal_at(s.t_s);
+        let d = (Vector2::new(s.pos_m[0], s.pos_m[1]) - g).norm();
+        (d <= tolerance_m).then_some(s.t_s)
+    })
+}
+
+fn airborne(p: [f64; 3]) -> bool {
+    p[2] > AIRBORNE_MIN_Z_M
+}
+
+/// The scene's obstacles plus gate posts, as (hard?, radius, path index).
+struct Obstacles {
+    hard: Vec<bool>,
+    radius_m: Vec<f64>,
+    /// `Some(i)`: scene obstacle i (may move); `None`: a static post at `fixed`.
+    source: Vec<Option<usize>>,
+    fixed: Vec<Vector2<f64>>,
+}
+
+impl Obstacles {
+    fn of(scene: &Scene) -> Self {
+        let mut o = Obstacles {
+            hard: Vec::new(),
+            radius_m: Vec::new(),
+            source: Vec::new(),
+            fixed: Vec::new(),
+        };
+        for (i, ob) in scene.obstacles.iter().enumerate() {
+            o.hard.push(ob.kind == ObstacleKind::Hard);
+            o.radius_m.push(ob.radius);
+            o.source.push(Some(i));
+            o.fixed.push(Vector2::new(ob.pos[0], ob.pos[1]));
+        }
+        if let Some(g) = &scene.gate {
+            for p in g.posts {
+                o.hard.push(true);
+                o.radius_m.push(g.post_radius);
+                o.source.push(None);
+                o.fixed.push(Vector2::new(p[0], p[1]));
+            }
+        }
+        o
+    }
+
+    fn len(&self) -> usize {
+        self.hard.len()
+    }
+
+    fn positions_at(&self, scene: &Scene, t_s: f64, out: &mut Vec<Vector2<f64>>) {
+        out.clear();
+        out.extend(
+            self.source
+                .iter()
+                .zip(&self.fixed)
+                .map(|(src, fixed)| match src {
+                    Some(i) => scene.obstacle_at(*i, t_s),
+                    None => *fixed,
+                }),
+        );
+    }
+}
+
+/// Drone–obstacle contact events and the smallest hard / soft clearances.
+fn obstacle_pass(
+    obs: &Obstacles,
+    scene: &Scene,
+    traj: &Trajectory,
+) -> (u32, Option<f64>, Option<f64>) {
+    let n = obs.len();
+    let any_hard = obs.hard.iter().any(|h| *h);
+    let any_soft = obs.hard.iter().any(|h| !*h);
+    let (mut min_hard, mut min_soft) = (f64::INFINITY, f64::INFINITY);
+    let mut events = 0_u32;
+    if n == 0 {
+        return (0, None, None);
+    }
+    // Obstacle positions per tick, at the first drone's sample times; a
+    // sample at another time gets its own positions.
+    let reference = traj.samples.iter().max_by_key(|s| s.len());
+    let mut cache: Vec<(f64, Vec<Vector2<f64>>)> = Vec::new();
+    for s in reference.into_iter().flatten() {
+        let mut p = Vec::with_capacity(n);
+        obs.positions_at(scene, s.t_s, &mut p);
+        cache.push((s.t_s, p));
+    }
+    let mut own = Vec::with_capacity(n);
+    let mut in_contact = vec![false; n];
+    for samples in &traj.samples {
+        in_contact.iter_mut().for_each(|c| *c = false);
+        for (k, s) in samples.iter().enumerate() {
+            if !airborne(s.pos_m) {
+                in_contact.iter_mut().for_each(|c| *c = false);
+                continue;
+            }
+            let positions = match cache.get(k) {
+                Some((t, p)) if t.to_bits() == s.t_s.to_bits() => p,
+                _ => {
+                    obs.positions_at(scene, s.t_s, &mut own);
+                    &own
+                }
+            };
+            let me = Vector2::new(s.pos_m[0], s.pos_m[1]);
+            for j in 0..n {
+                let clearance = (me - positions[j]).norm() - obs.radius_m[j];
+                if obs.hard[j] {
+                    min_hard = min_hard.min(clearance);
+                } else {
+                    min_soft = min_soft.min(clearance);
+                }
+                let touching = clearance < 0.0;
+                if touching && !in_contact[j] {
+                    events = events.saturating_add(1);
+                }
+                in_contact[j] = touching;
+            }
+        }
+    }
+    let seen = |v: f64, any: bool| (any && v.is_finite()).then_some(v);
+    (events, seen(min_hard, any_hard), seen(min_soft, any_soft))
+}
+
+/// Drone–drone contact events and the smallest centre distance, one tick at
+/// a time by sort-and-sweep along the axis of widest spread: a pair is only
+/// measured when its gap along that axis is under max(best so far, contact
+/// distance), so a swarm of 1000 costs about N log N per tick, not N².
+fn drone_pass(traj: &Trajectory) -> (u32, Option<f64>) {
+    let (mut best, mut best2) = (f64::INFINITY, f64::INFINITY);
+    let contact2 = DRONE_CONTACT_M * DRONE_CONTACT_M;
+    let mut events = 0_u32;
+    let mut prev: HashSet<(u32, u32)> = HashSet::new();
+    let mut now: HashSet<(u32, u32)> = HashSet::new();
+    // Drones in last tick's sorted order, so this tick's sort is nearly done.
+    let mut order: Vec<u32> = (0..traj.drones() as u32).collect();
+    let (mut next, mut seen) = (Vec::new(), vec![false; traj.drones()]);
+    let mut pts: Vec<([f64; 3], u32)> = Vec::with_capacity(traj.drones());
+    for k in 0..traj.ticks() {
+        pts.clear();
+        for &d in &order {
+            if let Some(s) = traj.samples[d as usize].get(k) {
+                let p = s.pos_m;
+                if airborne(p) && p.iter().all(|v| v.is_finite()) {
+                    pts.push((p, d));
+                }
+            }
+        }
+        now.clear();
+        if pts.len() >= 2 {
+            let axis = widest_axis(&pts);
+            pts.sort_by(|a, b| a.0[axis].total_cmp(&b.0[axis]));
+            for i in 0..pts.len() {
+                let (pi, di) = pts[i];
+                for &(pj, dj) in &pts[i + 1..] {
+                    let window = best.max(DRONE_CONTACT_M);
+                    if pj[axis] - pi[axis] >= window {
+                        break;
+                    }
+                    let (dx, dy, dz) = (pj[0] - pi[0], pj[1] - pi[1], pj[2] - pi[2]);
+                    if dx.abs() >= window || dy.abs() >= window || dz.abs() >= window {
+                        continue;
+                    }
+                    let d2 = dx * dx + dy * dy + dz * dz;
+                    if d2 < best2 {
+                        best2 = d2;
+                        best = d2.sqrt();
+                    }
+                    if d2 < contact2 {
+                        now.insert((di.min(dj), di.max(dj)));
+                    }
+                }
+            }
+            // Next tick's order: this one's, then the drones not airborne now.
+            seen.iter_mut().for_each(|s| *s = false);
+            next.clear();
+            for &(_, d) in &pts {
+                seen[d as usize] = true;
+                next.push(d);
+            }
+            next.extend(order.iter().filter(|d| !seen[**d as usize]));
+            std::mem::swap(&mut order, &mut next);
+        }
+        let fresh = now.iter().filter(|p| !prev.contains(p)).count();
+        events = events.saturating_add(u32::try_from(fresh).unwrap_or(u32::MAX));
+        std::mem::swap(&mut prev, &mut now);
+    }
+    (events, best.is_finite().then_some(best))
+}
+
+fn widest_axis(pts: &[([f64; 3], u32)]) -> usize {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for (p, _) in pts {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    (0..3)
+        .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
+        .unwrap_or(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::Sample;
+    use proptest::prelude::*;
+
+    fn at(t_s: f64, p: [f64; 3]) -> Sample {
+        Sample {
+            t_s,
+            pos_m: p,
+            vel_mps: [0.0; 3],
+            setpoint_m: p,
+            deflection_m: 0.0,
+        }
+    }
+
+    fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+        let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+        (dx * dx + dy * dy + dz * dz).sqrt()
+    }
+
+    /// The O(N²) definition the sweep must agree with.
+    fn brute(traj: &Trajectory) -> (u32, Option<f64>) {
+        let mut best = f64::INFINITY;
+        let mut events = 0;
+        let mut prev: HashSet<(usize, usize)> = HashSet::new();
+        for k in 0..traj.ticks() {
+            let mut now = HashSet::new();
+            for i in 0..traj.drones() {
+                for j in i + 1..traj.drones() {
+                    let (Some(a), Some(b)) = (traj.samples[i].get(k), traj.samples[j].get(k))
+                    else {
+                        continue;
+                    };
+                    if !airborne(a.pos_m) || !airborne(b.pos_m) {
+                        continue;
+                    }
+                    let d = dist3(a.pos_m, b.pos_m);
+                    best = best.min(d);
+                    if d < DRONE_CONTACT_M {
+                        now.insert((i, j));
+                    }
+                }
+            }
+            events += now.difference(&prev).count() as u32;
+            prev = now;
+        }
+        (events, best.is_finite().then_some(best))
+    }
+
+    proptest! {
+        #[test]
+        fn sweep_agrees_with_all_pairs(
+            ticks in prop::collection::vec(
+                prop::collection::vec((-0.6..0.6_f64, -0.6..0.6_f64, 0.0..0.4_f64), 6),
+                1..12,
+            )
+        ) {
+            let mut traj = Trajectory::new(vec![Role::Follower; 6]);
+            for (k, tick) in ticks.iter().enumerate() {
+                for (d, (x, y, z)) in tick.iter().enumerate() {
+                    traj.push(d, at(k as f64 * 0.1, [*x * 0.3, *y, *z]));
+                }
+            }
+            let (ev, best) = drone_pass(&traj);
+            let (ev_b, best_b) = brute(&traj);
+            prop_assert_eq!(ev, ev_b);
+            match (best, best_b) {
+                (Some(a), Some(b)) => prop_assert!((a - b).abs() < 1e-12),
+                (a, b) => prop_assert_eq!(a, b),
+            }
+        }
+    }
+
+    #[test]
+    fn a_line_of_drones_along_one_axis() {
+        // All drones share x and z: the sweep must pick y, and still be exact.
+        let mut traj = Trajectory::new(vec![Role::Follower; 50]);
+        for d in 0..50 {
+            traj.push(
+                d,
+                at(
+                    0.0,
+                    [0.3, d as f64 * 0.2 + if d == 17 { 0.03 } else { 0.0 }, 1.0],
+                ),
+            );
+        }
+        let (ev, best) = drone_pass(&traj);
+        assert_eq!(ev, 0);
+        assert!((best.unwrap() - 0.17).abs() < 1e-12);
+    }
+}

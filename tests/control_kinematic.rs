@@ -1,0 +1,524 @@
+//! The swarm control laws flown against a kinematic stand-in for the drones:
+//! each drone tracks its position setpoint through a first-order lag of
+//! 0.25 s with a 1.5 m/s speed cap, integrated at 240 Hz, while the
+//! controller ticks at 48 Hz. Checks, on the paper's four layouts and on
+//! seeded random layouts: no collision (a drone centre inside an obstacle
+//! or gate post, or two centres closer than 0.1 m), the leader reaches the
+//! goal, every drone keeps ≥ 0.3 m from a person's body and flies slower
+//! there, and hard parameters fly the followers faster than soft ones.
+//! Speeds are finite differences of the raw trajectory, never smoothed.
+
+use impedancegpt::control::{
+    obstacle_views, AgentState, ControlConfig, ObstacleView, SwarmController, TickInput, TickOutput,
+};
+use impedancegpt::params::{ImpedanceParams, ObstacleKind, HARD_RANGES, SOFT_RANGES};
+use impedancegpt::scene::{Arena, Gate, Obstacle, Scene, Swarm};
+use nalgebra::{Vector2, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+
+const PHYSICS_HZ: usize = 240;
+const CONTROL_EVERY: usize = 5; // 48 Hz
+const LAG_S: f64 = 0.25;
+const DRONE_MAX_SPEED_MPS: f64 = 1.5;
+const MAX_MISSION_S: f64 = 90.0;
+const HUMAN_RADIUS_M: f64 = 0.25;
+const STAND_RADIUS_M: f64 = 0.10;
+
+const HARD: ImpedanceParams = ImpedanceParams {
+    mass: 1.2,
+    stiffness: 8.5,
+    damping: 4.0,
+    force: 0.55,
+    separation: 0.35,
+};
+const SOFT: ImpedanceParams = ImpedanceParams {
+    mass: 5.0,
+    stiffness: 0.5,
+    damping: 1.5,
+    force: 0.3,
+    separation: 0.7,
+};
+
+/// What one flight measured.
+#[derive(Debug, Clone)]
+struct Flight {
+    reached: bool,
+    time_s: f64,
+    collisions: usize,
+    /// Smallest drone-centre to surface distance, per kind (∞ if none).
+    min_clear_hard_m: f64,
+    min_clear_soft_m: f64,
+    min_drone_gap_m: f64,
+    peak_leader_mps: f64,
+    peak_follower_mps: f64,
+    /// Peak speed of any drone while within 0.5 m of a person's body.
+    peak_near_soft_mps: f64,
+    stalls: u32,
+}
+
+fn fly(scene: &Scene, params: ImpedanceParams) -> Flight {
+    let n = scene.swarm.followers as usize;
+    let start = Vector2::new(scene.start[0], scene.start[1]);
+    let mut ctl = SwarmController::new(params, n, ControlConfig::default(), start, scene.altitude)
+        .expect("valid controller");
+    let alt = scene.altitude;
+    let mut pos: Vec<Vector3<f64>> = ctl
+        .start_positions(&scene.arena)
+        .into_iter()
+        .map(|p| Vector3::new(p.x, p.y, alt))
+        .collect();
+    let mut dump = std::env::var("CONTROL_DUMP").ok().map(|dir| {
+        let name = format!("{dir}/{}-{}.csv", scene.name, params.mass);
+        std::io::BufWriter::new(std::fs::File::create(name).expect("dump file"))
+    });
+    let mut vel = vec![Vector3::zeros(); n + 1];
+    let mut targets = pos.clone();
+    let mut views: Vec<ObstacleView> = Vec::new();
+    let mut out = TickOutput::default();
+    let mut followers = vec![AgentState { pos_m: Vector3::zeros(), vel_mps: Vector3::zeros() }; n];
+    let dt = 1.0 / PHYSICS_HZ as f64;
+    let mut f = Flight {
+        reached: false,
+        time_s: f64::NAN,
+        collisions: 0,
+        min_clear_hard_m: f64::INFINITY,
+        min_clear_soft_m: f64::INFINITY,
+        min_drone_gap_m: f64::INFINITY,
+        peak_leader_mps: 0.0,
+        peak_follower_mps: 0.0,
+        peak_near_soft_mps: 0.0,
+        stalls: 0,
+    };
+    let steps = (MAX_MISSION_S * PHYSICS_HZ as f64) as usize;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if k % CONTROL_EVERY == 0 {
+            obstacle_views(scene, t, &mut views);
+            for (s, (p, v)) in followers.iter_mut().zip(pos.iter().zip(&vel).skip(1)) {
+                *s = AgentState { pos_m: *p, vel_mps: *v };
+            }
+            let input = TickInput {
+                t_s: t,
+                dt_s: CONTROL_EVERY as f64 * dt,
+                leader: AgentState { pos_m: pos[0], vel_mps: vel[0] },
+                followers: &followers,
+                goal_m: scene.goal_at(t),
+                obstacles: &views,
+                arena: &scene.arena,
+            };
+            ctl.tick(&input, &mut out);
+            if let Some(w) = dump.as_mut() {
+                use std::io::Write;
+                let mut line = format!("{t:.4},{}", out.stalled as u8);
+                for (p, tg) in pos.iter().zip(&out.targets_m) {
+                    line += &format!(",{:.4},{:.4},{:.4},{:.4}", p.x, p.y, tg.x, tg.y);
+                }
+                for o in &views {
+                    line += &format!(",{:.4},{:.4},{:.3}", o.pos_m.x, o.pos_m.y, o.radius_m);
+                }
+                for st in &out.stretch_m {
+                    line += &format!(",{st:.3}");
+                }
+                writeln!(w, "{line}").expect("dump");
+            }
+            assert!(out.targets_m.iter().all(|p| p.iter().all(|v| v.is_finite())));
+            targets.copy_from_slice(&out.targets_m);
+        }
+        // The drones: first-order lag with a speed cap.
+        for i in 0..=n {
+            let want = (targets[i] - pos[i]) / LAG_S;
+            let s = want.norm();
+            let v = if s > DRONE_MAX_SPEED_MPS { want * (DRONE_MAX_SPEED_MPS / s) } else { want };
+            let before = pos[i];
+            pos[i] += v * dt;
+            vel[i] = v;
+            let speed = (pos[i] - before).norm() / dt; // raw finite difference
+            if i == 0 {
+                f.peak_leader_mps = f.peak_leader_mps.max(speed);
+            } else {
+                f.peak_follower_mps = f.peak_follower_mps.max(speed);
+            }
+            obstacle_views(scene, t + dt, &mut views);
+            for o in &views {
+                let clear = (pos[i].xy() - o.pos_m).norm() - o.radius_m;
+                if clear < 0.0 {
+                    f.collisions += 1;
+                }
+                match o.kind {
+                    ObstacleKind::Hard => f.min_clear_hard_m = f.min_clear_hard_m.min(clear),
+                    ObstacleKind::Soft => {
+                        f.min_clear_soft_m = f.min_clear_soft_m.min(clear);
+                        if clear < 0.5 {
+                            f.peak_near_soft_mps = f.peak_near_soft_mps.max(speed);
+                        }
+                    }
+                }
+            }
+        }
+        for i in 0..=n {
+            for j in i + 1..=n {
+                let d = (pos[i] - pos[j]).norm();
+                f.min_drone_gap_m = f.min_drone_gap_m.min(d);
+                if d < 0.1 {
+                    f.collisions += 1;
+                }
+            }
+        }
+        let goal = scene.goal_at(t + dt);
+        if (pos[0].xy() - goal).norm() < 0.1 {
+            f.reached = true;
+            f.time_s = t + dt;
+            break;
+        }
+    }
+    f.stalls = ctl.stalls();
+    f
+}
+
+fn obstacle(kind: ObstacleKind, pos: [f64; 2], path: Option<Vec<[f64; 3]>>) -> Obstacle {
+    let (label, radius) = match kind {
+        ObstacleKind::Soft => ("human", HUMAN_RADIUS_M),
+        ObstacleKind::Hard => ("cylindrical stand", STAND_RADIUS_M),
+    };
+    Obstacle { kind, label: label.into(), pos, radius, path }
+}
+
+fn scene(
+    name: &str,
+    arena: Arena,
+    start: [f64; 2],
+    goal: [f64; 2],
+    gate: Option<Gate>,
+    followers: u32,
+    obstacles: Vec<Obstacle>,
+) -> Scene {
+    let s = Scene {
+        version: 1,
+        name: name.into(),
+        arena,
+        altitude: 1.0,
+        start,
+        goal,
+        goal_path: None,
+        gate,
+        swarm: Swarm { followers },
+        obstacles,
+    };
+    if let Err((field, msg)) = s.validate() {
+        panic!("test scene {name} invalid: {field}: {msg}");
+    }
+    s
+}
+
+/// The paper's four experiments: static stands, static people, a moving
+/// stand, a walking person, each with a gate between start and goal.
+fn paper_layouts(followers: u32) -> Vec<Scene> {
+    use ObstacleKind::{Hard, Soft};
+    let arena = || Arena { min: [-2.0, -2.0], max: [2.0, 2.0], ceiling: 2.5 };
+    let gate = || Some(Gate { posts: [[-0.1, 0.6], [-0.1, -0.6]], post_radius: 0.05 });
+    let (start, goal) = ([-1.5, 1.0], [1.5, -1.0]);
+    vec![
+        scene(
+            "paper-1-static-hard",
+            arena(),
+            start,
+            goal,
+            gate(),
+            followers,
+            vec![obstacle(Hard, [-0.8, 0.45], None), obstacle(Hard, [0.8, -0.45], None)],
+        ),
+        scene(
+            "paper-2-static-soft",
+            arena(),
+            start,
+            goal,
+            gate(),
+            followers,
+            vec![obstacle(Soft, [-0.9, 0.1], None), obstacle(Soft, [0.9, -0.2], None)],
+        ),
+        scene(
+            "paper-3-dynamic-hard",
+            arena(),
+            start,
+            goal,
+            gate(),
+            followers,
+            vec![
+                obstacle(Hard, [-0.8, 0.45], None),
+                obstacle(Hard, [0.8, 1.3], Some(vec![[0.0, 0.8, 1.3], [10.0, 0.8, -1.5]])),
+            ],
+        ),
+        scene(
+            "paper-4-dynamic-soft",
+            arena(),
+            start,
+            goal,
+            gate(),
+            followers,
+            vec![
+                obstacle(Soft, [-0.9, 0.1], None),
+                obstacle(Soft, [0.6, -1.5], Some(vec![[0.0, 0.6, -1.5], [10.0, 0.6, 1.0]])),
+            ],
+        ),
+    ]
+}
+
+/// Room an obstacle of `kind` needs around its centre so that a passage next
+/// to it stays open: radius + the controller's margin + slack.
+fn keep_out_m(kind: ObstacleKind) -> f64 {
+    let c = ControlConfig::default();
+    match kind {
+        ObstacleKind::Soft => HUMAN_RADIUS_M + c.margin_soft_m + 0.05,
+        ObstacleKind::Hard => STAND_RADIUS_M + c.margin_hard_m + 0.05,
+    }
+}
+
+fn seg_dist(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    let ab = b - a;
+    let u = ((p - a).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+    (a + ab * u - p).norm()
+}
+
+/// A random layout that leaves a way through: every two keep-out circles
+/// (obstacles, gate posts) at least `GAP` apart, none closing on two opposite
+/// walls, start and goal (and the formation's first slots) clear, and a
+/// moving obstacle's whole sweep clear of start, goal, posts and others.
+fn random_layout(seed: u64, followers: u32) -> Scene {
+    const GAP: f64 = 0.3;
+    let mut rng = StdRng::seed_from_u64(seed);
+    let w = rng.random_range(2.0..=4.0);
+    let h = rng.random_range(2.0..=4.0);
+    let arena = Arena { min: [-w / 2.0, -h / 2.0], max: [w / 2.0, h / 2.0], ceiling: 2.5 };
+    let v = |x: f64, y: f64| Vector2::new(x, y);
+    // Start on one side, goal on the opposite one (left/right or bottom/top).
+    let along_x = rng.random_bool(0.5);
+    let (len, wid) = if along_x { (w, h) } else { (h, w) };
+    let inset = 0.35;
+    let a = rng.random_range(-wid / 2.0 + inset..wid / 2.0 - inset);
+    let b = rng.random_range(-wid / 2.0 + inset..wid / 2.0 - inset);
+    let (mut s, mut g) = (v(-len / 2.0 + inset, a), v(len / 2.0 - inset, b));
+    if rng.random_bool(0.5) {
+        std::mem::swap(&mut s, &mut g);
+    }
+    let orient = |p: Vector2<f64>| if along_x { p } else { v(p.y, p.x) };
+    let (s, g) = (orient(s), orient(g));
+    // The gate: across the line start→goal near its middle.
+    let mid = (s + g) * 0.5 + orient(v(rng.random_range(-0.2..0.2), 0.0));
+    let dir = (g - s).normalize();
+    let across = v(-dir.y, dir.x);
+    let half_gap = rng.random_range(0.45..0.7);
+    let posts = [mid + across * half_gap, mid - across * half_gap];
+    let inside = |p: Vector2<f64>, m: f64| {
+        p.x > arena.min[0] + m && p.x < arena.max[0] - m && p.y > arena.min[1] + m && p.y < arena.max[1] - m
+    };
+    let gate = posts.iter().all(|p| inside(*p, 0.06)).then(|| Gate {
+        posts: [[posts[0].x, posts[0].y], [posts[1].x, posts[1].y]],
+        post_radius: 0.05,
+    });
+    let post_keep = 0.05 + ControlConfig::default().margin_hard_m + 0.05;
+    let fence = ControlConfig::default().geofence_margin_m;
+    // Where followers start, for both example parameter sets.
+    let mut starts = vec![s];
+    for c in [HARD.separation, SOFT.separation] {
+        for i in 0..followers {
+            let ang = std::f64::consts::FRAC_PI_2 + std::f64::consts::TAU * i as f64 / followers as f64;
+            starts.push(s + v(ang.cos(), ang.sin()) * c);
+        }
+    }
+    let wall_gaps = |p: Vector2<f64>, k: f64| {
+        [
+            p.x - k - (arena.min[0] + fence),
+            (arena.max[0] - fence) - p.x - k,
+            p.y - k - (arena.min[1] + fence),
+            (arena.max[1] - fence) - p.y - k,
+        ]
+    };
+    // A keep-out circle may close on at most one of two opposite walls.
+    let walls_ok = |p: Vector2<f64>, k: f64| {
+        let gw = wall_gaps(p, k);
+        !(gw[0] < GAP && gw[1] < GAP) && !(gw[2] < GAP && gw[3] < GAP)
+    };
+    let mut placed: Vec<(Vector2<f64>, Option<Vector2<f64>>, ObstacleKind)> = Vec::new();
+    let count = rng.random_range(1..=4);
+    let mut obstacles = Vec::new();
+    for _ in 0..count {
+        for _try in 0..400 {
+            let kind = if rng.random_bool(0.5) { ObstacleKind::Soft } else { ObstacleKind::Hard };
+            let k = keep_out_m(kind);
+            let r = if kind == ObstacleKind::Soft { HUMAN_RADIUS_M } else { STAND_RADIUS_M };
+            let p0 = v(
+                rng.random_range(arena.min[0] + r..arena.max[0] - r),
+                rng.random_range(arena.min[1] + r..arena.max[1] - r),
+            );
+            let moving = rng.random_bool(0.4);
+            let p1 = if moving {
+                let q = v(
+                    rng.random_range(arena.min[0] + r..arena.max[0] - r),
+                    rng.random_range(arena.min[1] + r..arena.max[1] - r),
+                );
+                ((q - p0).norm() > 0.5).then_some(q)
+            } else {
+                None
+            };
+            let end = p1.unwrap_or(p0);
+            let d_to = |x: Vector2<f64>| seg_dist(x, p0, end);
+            let mut ok = walls_ok(p0, k) && walls_ok(end, k);
+            ok &= d_to(s) >= k + 0.45 && d_to(g) >= k + 0.45;
+            // Followers start clear of the obstacle's keep-out at t = 0.
+            ok &= starts.iter().all(|&x| (x - p0).norm() >= k + 0.05);
+            if let Some(gt) = &gate {
+                ok &= gt.posts.iter().all(|q| d_to(v(q[0], q[1])) >= k + post_keep + GAP);
+            }
+            ok &= placed.iter().all(|(q0, q1, kk)| {
+                let kk = keep_out_m(*kk);
+                let need = k + kk + GAP;
+                match (p1, q1) {
+                    // Two sweeps: keep them from meeting anywhere.
+                    (Some(_), Some(q1)) => seg_dist(*q0, p0, end) >= need && seg_dist(*q1, p0, end) >= need,
+                    (Some(_), None) => d_to(*q0) >= need,
+                    (None, Some(q1)) => seg_dist(p0, *q0, *q1) >= need,
+                    (None, None) => (p0 - q0).norm() >= need,
+                }
+            });
+            if !ok {
+                continue;
+            }
+            let path = p1.map(|q| {
+                let speed = rng.random_range(0.15..0.35);
+                vec![[0.0, p0.x, p0.y], [(q - p0).norm() / speed, q.x, q.y]]
+            });
+            placed.push((p0, p1, kind));
+            obstacles.push(obstacle(kind, [p0.x, p0.y], path));
+            break;
+        }
+    }
+    scene(&format!("random-{seed}"), arena, [s.x, s.y], [g.x, g.y], gate, followers, obstacles)
+}
+
+/// A parameter set drawn from anywhere in the Table 1 box of `kind`.
+fn random_params(seed: u64, kind: ObstacleKind) -> ImpedanceParams {
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15);
+    let r = match kind {
+        ObstacleKind::Hard => HARD_RANGES,
+        ObstacleKind::Soft => SOFT_RANGES,
+    };
+    let mut at = |x: impedancegpt::params::Range| rng.random_range(x.min..=x.max);
+    ImpedanceParams {
+        mass: at(r.mass),
+        stiffness: at(r.stiffness),
+        damping: at(r.damping),
+        force: at(r.force),
+        separation: at(r.separation),
+    }
+}
+
+fn scene_params_kind(s: &Scene) -> ObstacleKind {
+    if s.obstacles.iter().any(|o| o.kind == ObstacleKind::Soft) {
+        ObstacleKind::Soft
+    } else {
+        ObstacleKind::Hard
+    }
+}
+
+fn check(name: &str, f: &Flight, failures: &mut Vec<String>) {
+    let mut why = Vec::new();
+    if !f.reached {
+        why.push("goal not reached".to_string());
+    }
+    if f.collisions > 0 {
+        why.push(format!("{} collision samples", f.collisions));
+    }
+    if f.min_clear_soft_m < 0.3 {
+        why.push(format!("{:.3} m from a person", f.min_clear_soft_m));
+    }
+    if !why.is_empty() {
+        failures.push(format!("{name}: {} ({f:?})", why.join(", ")));
+    }
+}
+
+#[test]
+fn paper_layouts_are_flown_safely_and_hard_is_faster_than_soft() {
+    let mut failures = Vec::new();
+    for followers in [2, 4] {
+        for s in paper_layouts(followers) {
+            let hard = fly(&s, HARD);
+            let soft = fly(&s, SOFT);
+            eprintln!(
+                "{} n={followers}: hard {:.1}s peak F {:.2} L {:.2} clr h {:.2} s {:.2} d {:.2} | soft {:.1}s peak F {:.2} L {:.2} clr h {:.2} s {:.2} d {:.2} | near people {:.2}/{:.2} m/s",
+                s.name, hard.time_s, hard.peak_follower_mps, hard.peak_leader_mps, hard.min_clear_hard_m,
+                hard.min_clear_soft_m, hard.min_drone_gap_m, soft.time_s, soft.peak_follower_mps,
+                soft.peak_leader_mps, soft.min_clear_hard_m, soft.min_clear_soft_m, soft.min_drone_gap_m,
+                hard.peak_near_soft_mps, soft.peak_near_soft_mps,
+            );
+            check(&format!("{} n={followers} hard", s.name), &hard, &mut failures);
+            check(&format!("{} n={followers} soft", s.name), &soft, &mut failures);
+            let ratio = hard.peak_follower_mps / soft.peak_follower_mps;
+            if ratio < 1.3 {
+                failures.push(format!("{} n={followers}: hard/soft peak follower speed {ratio:.2} < 1.3", s.name));
+            }
+            // Slower around people: no drone near a person's body exceeds
+            // the soft speed cap by more than the tracking slack.
+            let cap = ControlConfig::default().soft_speed_mps;
+            for (which, f) in [("hard", &hard), ("soft", &soft)] {
+                if f.peak_near_soft_mps > cap + 0.1 {
+                    failures.push(format!(
+                        "{} n={followers} {which}: {:.2} m/s near a person",
+                        s.name, f.peak_near_soft_mps
+                    ));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn random_layouts_are_flown_safely() {
+    const LAYOUTS: u64 = 200;
+    let runs: Vec<(String, Flight, usize)> = (0..LAYOUTS)
+        .into_par_iter()
+        .flat_map_iter(|seed| {
+            [2u32, 4].into_iter().map(move |n| {
+                let s = random_layout(seed, n);
+                let p = random_params(seed * 7 + n as u64, scene_params_kind(&s));
+                (format!("{} n={n} {p:?}", s.name), fly(&s, p), s.obstacles.len())
+            })
+        })
+        .collect();
+    let mut failures = Vec::new();
+    for (name, f, _) in &runs {
+        check(name, f, &mut failures);
+    }
+    let ok = runs.len() - failures.len();
+    let fold = |g: fn(&Flight) -> f64, init: f64, op: fn(f64, f64) -> f64| {
+        runs.iter().map(|(_, f, _)| g(f)).fold(init, op)
+    };
+    let mut by_count = [0usize; 5];
+    for (_, _, c) in &runs {
+        by_count[(*c).min(4)] += 1;
+    }
+    eprintln!(
+        "random layouts: {ok}/{} flights ok; obstacles per layout (0..4): {:?}; min clearance hard {:.3} m, soft {:.3} m, drones {:.3} m; peak follower {:.2} m/s; slowest {:.1} s; stalls {}",
+        runs.len(),
+        by_count,
+        fold(|f| f.min_clear_hard_m, f64::INFINITY, f64::min),
+        fold(|f| f.min_clear_soft_m, f64::INFINITY, f64::min),
+        fold(|f| f.min_drone_gap_m, f64::INFINITY, f64::min),
+        fold(|f| f.peak_follower_mps, 0.0, f64::max),
+        fold(|f| f.time_s, 0.0, f64::max),
+        runs.iter().map(|(_, f, _)| f.stalls).sum::<u32>(),
+    );
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+}
+
+#[test]
+fn a_moving_goal_is_caught() {
+    let mut s = paper_layouts(2).swap_remove(0);
+    s.goal_path = Some(vec![[0.0, 1.5, -1.0], [8.0, 1.2, 0.6]]);
+    s.goal = [1.5, -1.0];
+    assert!(s.validate().is_ok());
+    let f = fly(&s, HARD);
+    assert!(f.reached && f.collisions == 0, "{f:?}");
+}
