@@ -49,6 +49,10 @@ pub enum Command {
     /// Describe a query (text, scene), embed it, print the nearest scenario and
     /// its impedance parameters (a dry run of retrieval).
     Retrieve(crate::commands::retrieve::RetrieveArgs),
+    /// Fly a scene in the simulator with retrieved (or given) parameters; write
+    /// the trajectory, metrics and plots. Exit 1 if the goal is not reached or
+    /// anything collided.
+    Simulate(crate::commands::simulate::SimulateArgs),
     /// Build or check the retrieval database (scenarios.json).
     #[command(subcommand)]
     Db(crate::commands::db::DbCommand),

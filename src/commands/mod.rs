@@ -8,6 +8,7 @@ pub mod describe;
 pub mod embed;
 pub mod model;
 pub mod retrieve;
+pub mod simulate;
 pub mod sim;
 
 use crate::cli::{Cli, Command};
@@ -18,6 +19,7 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
     match command {
         Command::Retrieve(args) => retrieve::run(args, &global),
         Command::Db(cmd) => db::run(cmd, &global),
+        Command::Simulate(args) => simulate::run(args, &global),
         Command::Embed(args) => embed::run(args, &global),
         Command::Model(cmd) => model::run(cmd, &global),
         Command::Describe(args) => describe::run(args, &global),

@@ -71,14 +71,22 @@ pub struct ControlConfig {
     pub k_imp_f: f64,
     pub soft_link: ObstacleLinkConfig,
     pub hard_link: ObstacleLinkConfig,
-    /// Largest offset a follower's link may stretch to (m).
+    /// Beyond this stretch of a follower's link (m) an end stop engages: an
+    /// extra spring of natural frequency `end_stop_rad_s`, critically damped
+    /// outward, pulls the follower back smoothly (no jump).
     pub max_stretch_m: f64,
+    pub end_stop_rad_s: f64,
     /// The leader waits for its followers: above `stretch_free_m` of link
-    /// stretch its speed falls linearly, reaching `min_leader_speed_frac`
-    /// of cruise at `stretch_stop_m`.
+    /// stretch its speed cap (cruise, or the soft-obstacle cap) falls
+    /// linearly, reaching `min_leader_speed_frac` of it at `stretch_stop_m`.
+    /// (The stretch counted is the larger of the links' actual |Δx| and the
+    /// trail F·v/k that the leader's current speed will cause.)
     pub stretch_free_m: f64,
     pub stretch_stop_m: f64,
     pub min_leader_speed_frac: f64,
+    /// A follower's reference may outrun its leader by at most ω_n·rejoin_m
+    /// (ω_n = √(k/m) of its link): stiff links snap back, soft ones drift.
+    pub rejoin_m: f64,
     /// Drone–drone separation between references (m, centre to centre;
     /// reduced to 90 % of the formation's own spacing if that is smaller).
     pub drone_sep_m: f64,
@@ -139,10 +147,12 @@ impl Default for ControlConfig {
                 },
                 gain: 0.5,
             },
-            max_stretch_m: 1.0,
-            stretch_free_m: 0.1,
-            stretch_stop_m: 0.5,
-            min_leader_speed_frac: 0.3,
+            max_stretch_m: 0.8,
+            end_stop_rad_s: 2.0,
+            stretch_free_m: 0.05,
+            stretch_stop_m: 0.4,
+            min_leader_speed_frac: 0.25,
+            rejoin_m: 0.1,
             drone_sep_m: 0.3,
             k_sep_per_s: 3.0,
             geofence_margin_m: 0.05,
@@ -200,6 +210,7 @@ impl ControlConfig {
             ("goal_fade_m", self.goal_fade_m),
             ("r_imp_m", self.r_imp_m),
             ("max_stretch_m", self.max_stretch_m),
+            ("end_stop_rad_s", self.end_stop_rad_s),
             ("leash_m", self.leash_m),
             ("stall_window_s", self.stall_window_s),
         ];
@@ -218,6 +229,7 @@ impl ControlConfig {
             ("hard_link.gain", self.hard_link.gain),
             ("stretch_free_m", self.stretch_free_m),
             ("min_leader_speed_frac", self.min_leader_speed_frac),
+            ("rejoin_m", self.rejoin_m),
             ("drone_sep_m", self.drone_sep_m),
             ("k_sep_per_s", self.k_sep_per_s),
             ("geofence_margin_m", self.geofence_margin_m),

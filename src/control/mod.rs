@@ -38,7 +38,8 @@
 //!    force of the slot's accelerating frame. Integrated exactly (matrix
 //!    exponential, stable for every m, k, d > 0 at any rate). Stiff, light
 //!    links follow the leader's accelerations with overshoot; heavy, soft
-//!    links lag and smooth. |Δx| ≤ `max_stretch_m`.
+//!    links lag and smooth. Beyond `max_stretch_m` a stiff, damped end
+//!    stop pulls the link back (smoothly: a reference never jumps).
 //!    Whatever the guard and the safety stage change is written back into
 //!    Δx, so a blocked follower stretches its link and rejoins with the
 //!    link's own dynamics (slowly when soft, snappily when stiff).

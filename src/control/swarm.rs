@@ -293,7 +293,7 @@ impl SwarmController {
         }
     }
 
-    /// Move the leader's reference; returns its acceleration this tick.
+    /// Move the leader's reference; returns its planned acceleration this tick.
     fn step_leader(
         &mut self,
         inp: &TickInput,
@@ -303,12 +303,13 @@ impl SwarmController {
     ) -> Vector2<f64> {
         let cfg = self.cfg;
         let prev = self.leader;
-        let stretch = self.links.iter().map(|l| l.x_m.norm()).fold(0.0, f64::max);
+        let trail = self.params.force / self.params.stiffness * self.leader_plan_v.norm();
+        let stretch = self.links.iter().map(|l| l.x_m.norm()).fold(trail, f64::max);
         let wait = 1.0
             - (1.0 - cfg.min_leader_speed_frac)
                 * ((stretch - cfg.stretch_free_m) / (cfg.stretch_stop_m - cfg.stretch_free_m))
                     .clamp(0.0, 1.0);
-        let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.max_speed_mps * wait, inp.obstacles);
+        let cap = wait * apf::soft_speed_cap(&cfg, prev.p, cfg.max_speed_mps, inp.obstacles);
         let v_des = self.planner.desired_velocity(
             &cfg,
             &LeaderInput {
@@ -324,7 +325,8 @@ impl SwarmController {
         // The planned velocity is the state (acceleration-limited); the
         // reactive terms (separation, guard) act on top of it each tick
         // without accumulating into it.
-        let plan = self.leader_plan_v + cap_norm(v_des - self.leader_plan_v, cfg.max_accel_mps2 * dt);
+        let plan_prev = self.leader_plan_v;
+        let plan = plan_prev + cap_norm(v_des - plan_prev, cfg.max_accel_mps2 * dt);
         self.leader_plan_v = plan;
         let mut v = plan + self.separation_push(0, prev.p);
         v = apf::guard_velocity(&cfg, prev.p, v, inp.obstacles);
@@ -336,7 +338,8 @@ impl SwarmController {
         let p = safety::safe_target(prev.p, prev.p + v * dt, dt, cfg.safety_speed_mps, &self.discs, fence);
         let v_new = (p - prev.p) / dt;
         self.leader = Ref { p, v: v_new };
-        cap_norm((v_new - prev.v) / dt, 4.0 * cfg.max_accel_mps2)
+        // The links feel the planned (smooth, bounded) acceleration.
+        (plan - plan_prev) / dt
     }
 
     /// Move follower `i`'s reference (returned, committed after all moved).
@@ -363,9 +366,10 @@ impl SwarmController {
         }
         self.obstacle_links.step(&mut self.deflections[i], &demand);
         let v_leader = self.leader.v;
-        let f_ext = -v_leader * self.params.force - a_leader * self.params.mass;
+        let m = self.params.mass;
+        let mut f_ext = -v_leader * self.params.force - a_leader * m;
+        f_ext += end_stop(&self.links[i], m, cfg.max_stretch_m, cfg.end_stop_rad_s);
         self.link.step(&mut self.links[i], f_ext);
-        self.links[i].saturate(cfg.max_stretch_m);
         if !self.links[i].is_finite() {
             self.links[i] = LinkState::default();
         }
@@ -373,7 +377,9 @@ impl SwarmController {
         let free = self.leader.p + slot + self.links[i].x_m + defl.offset_m();
 
         let mut v = (free - prev.p) / dt + self.separation_push(i + 1, prev.p);
-        let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.follower_max_speed_mps, &self.near);
+        let omega = (self.params.stiffness / self.params.mass).sqrt();
+        let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.follower_max_speed_mps, &self.near)
+            .min(v_leader.norm() + omega * cfg.rejoin_m);
         v = cap_norm(v, cap);
         v = prev.v + cap_norm(v - prev.v, 1.5 * cfg.max_accel_mps2 * dt);
         v = apf::guard_velocity(&cfg, prev.p, v, &self.near);
@@ -447,6 +453,19 @@ impl SwarmController {
         out.stalled = self.planner.escaping(t_s);
         out.fresh = fresh;
     }
+}
+
+/// The end stop's force on a link stretched beyond `max_m`: a spring of
+/// natural frequency `w_rad_s` on the excess, critically damped while the
+/// stretch still grows.
+fn end_stop(l: &LinkState, mass: f64, max_m: f64, w_rad_s: f64) -> Vector2<f64> {
+    let n = l.x_m.norm();
+    if n <= max_m {
+        return Vector2::zeros();
+    }
+    let u = l.x_m / n;
+    let outward = l.v_mps.dot(&u).max(0.0);
+    -u * (mass * w_rad_s * w_rad_s * (n - max_m) + 2.0 * mass * w_rad_s * outward)
 }
 
 /// The keep-out disc the safety stage enforces around `o` for a drone at

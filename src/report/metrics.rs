@@ -23,7 +23,6 @@ use super::trajectory::{Role, Trajectory};
 use crate::params::ObstacleKind;
 use crate::scene::Scene;
 use nalgebra::Vector2;
-use std::collections::HashSet;
 
 /// Below this height (m) a drone is on the ground and not counted.
 pub const AIRBORNE_MIN_Z_M: f64 = 0.05;
@@ -61,7 +60,7 @@ pub struct Metrics {
 pub fn metrics(scene: &Scene, traj: &Trajectory, goal_reached_at_s: Option<f64>) -> Metrics {
     let obstacles = Obstacles::of(scene);
     let (collisions_obstacle, min_hard, min_soft) = obstacle_pass(&obstacles, scene, traj);
-    let (collisions_drone, min_drones) = drone_pass(traj);
+    let (collisions_drone, min_drones) = super::closest::drone_pass(traj);
     let (mut lead, mut foll) = (0.0_f64, 0.0_f64);
     let (mut defl_sum, mut defl_n, mut defl_max) = (0.0, 0_u64, 0.0_f64);
     for (d, samples) in traj.samples.iter().enumerate() {
@@ -133,7 +132,7 @@ pub fn goal_arrival_s(scene: &Scene, traj: &Trajectory, tolerance_m: f64) -> Opt
     })
 }
 
-fn airborne(p: [f64; 3]) -> bool {
+pub(super) fn airborne(p: [f64; 3]) -> bool {
     p[2] > AIRBORNE_MIN_Z_M
 }
 
@@ -196,23 +195,23 @@ fn obstacle_pass(
     traj: &Trajectory,
 ) -> (u32, Option<f64>, Option<f64>) {
     let n = obs.len();
-    let any_hard = obs.hard.iter().any(|h| *h);
-    let any_soft = obs.hard.iter().any(|h| !*h);
-    let (mut min_hard, mut min_soft) = (f64::INFINITY, f64::INFINITY);
-    let mut events = 0_u32;
     if n == 0 {
         return (0, None, None);
     }
-    // Obstacle positions per tick, at the first drone's sample times; a
-    // sample at another time gets its own positions.
+    // Obstacle positions per tick (flat, `n` per tick) at the sample times of
+    // the longest log; a sample at another time gets its own positions.
     let reference = traj.samples.iter().max_by_key(|s| s.len());
-    let mut cache: Vec<(f64, Vec<Vector2<f64>>)> = Vec::new();
-    for s in reference.into_iter().flatten() {
-        let mut p = Vec::with_capacity(n);
-        obs.positions_at(scene, s.t_s, &mut p);
-        cache.push((s.t_s, p));
-    }
+    let (mut times, mut cache) = (Vec::new(), Vec::new());
     let mut own = Vec::with_capacity(n);
+    for s in reference.into_iter().flatten() {
+        obs.positions_at(scene, s.t_s, &mut own);
+        times.push(s.t_s.to_bits());
+        cache.extend_from_slice(&own);
+    }
+    // Squared distances inside the loop; square roots once per obstacle.
+    let r2: Vec<f64> = obs.radius_m.iter().map(|r| r * r).collect();
+    let mut min_d2 = vec![f64::INFINITY; n];
+    let mut events = 0_u32;
     let mut in_contact = vec![false; n];
     for samples in &traj.samples {
         in_contact.iter_mut().for_each(|c| *c = false);
@@ -221,22 +220,19 @@ fn obstacle_pass(
                 in_contact.iter_mut().for_each(|c| *c = false);
                 continue;
             }
-            let positions = match cache.get(k) {
-                Some((t, p)) if t.to_bits() == s.t_s.to_bits() => p,
+            let positions = match times.get(k) {
+                Some(t) if *t == s.t_s.to_bits() => &cache[k * n..(k + 1) * n],
                 _ => {
                     obs.positions_at(scene, s.t_s, &mut own);
-                    &own
+                    &own[..]
                 }
             };
-            let me = Vector2::new(s.pos_m[0], s.pos_m[1]);
+            let (x, y) = (s.pos_m[0], s.pos_m[1]);
             for j in 0..n {
-                let clearance = (me - positions[j]).norm() - obs.radius_m[j];
-                if obs.hard[j] {
-                    min_hard = min_hard.min(clearance);
-                } else {
-                    min_soft = min_soft.min(clearance);
-                }
-                let touching = clearance < 0.0;
+                let (dx, dy) = (x - positions[j].x, y - positions[j].y);
+                let d2 = dx * dx + dy * dy;
+                min_d2[j] = min_d2[j].min(d2);
+                let touching = d2 < r2[j];
                 if touching && !in_contact[j] {
                     events = events.saturating_add(1);
                 }
@@ -244,179 +240,17 @@ fn obstacle_pass(
             }
         }
     }
+    let (mut min_hard, mut min_soft) = (f64::INFINITY, f64::INFINITY);
+    for j in 0..n {
+        let clearance = min_d2[j].sqrt() - obs.radius_m[j];
+        if obs.hard[j] {
+            min_hard = min_hard.min(clearance);
+        } else {
+            min_soft = min_soft.min(clearance);
+        }
+    }
+    let any_hard = obs.hard.iter().any(|h| *h);
+    let any_soft = obs.hard.iter().any(|h| !*h);
     let seen = |v: f64, any: bool| (any && v.is_finite()).then_some(v);
     (events, seen(min_hard, any_hard), seen(min_soft, any_soft))
-}
-
-/// Drone–drone contact events and the smallest centre distance, one tick at
-/// a time by sort-and-sweep along the axis of widest spread: a pair is only
-/// measured when its gap along that axis is under max(best so far, contact
-/// distance), so a swarm of 1000 costs about N log N per tick, not N².
-fn drone_pass(traj: &Trajectory) -> (u32, Option<f64>) {
-    let (mut best, mut best2) = (f64::INFINITY, f64::INFINITY);
-    let contact2 = DRONE_CONTACT_M * DRONE_CONTACT_M;
-    let mut events = 0_u32;
-    let mut prev: HashSet<(u32, u32)> = HashSet::new();
-    let mut now: HashSet<(u32, u32)> = HashSet::new();
-    // Drones in last tick's sorted order, so this tick's sort is nearly done.
-    let mut order: Vec<u32> = (0..traj.drones() as u32).collect();
-    let (mut next, mut seen) = (Vec::new(), vec![false; traj.drones()]);
-    let mut pts: Vec<([f64; 3], u32)> = Vec::with_capacity(traj.drones());
-    for k in 0..traj.ticks() {
-        pts.clear();
-        for &d in &order {
-            if let Some(s) = traj.samples[d as usize].get(k) {
-                let p = s.pos_m;
-                if airborne(p) && p.iter().all(|v| v.is_finite()) {
-                    pts.push((p, d));
-                }
-            }
-        }
-        now.clear();
-        if pts.len() >= 2 {
-            let axis = widest_axis(&pts);
-            pts.sort_by(|a, b| a.0[axis].total_cmp(&b.0[axis]));
-            for i in 0..pts.len() {
-                let (pi, di) = pts[i];
-                for &(pj, dj) in &pts[i + 1..] {
-                    let window = best.max(DRONE_CONTACT_M);
-                    if pj[axis] - pi[axis] >= window {
-                        break;
-                    }
-                    let (dx, dy, dz) = (pj[0] - pi[0], pj[1] - pi[1], pj[2] - pi[2]);
-                    if dx.abs() >= window || dy.abs() >= window || dz.abs() >= window {
-                        continue;
-                    }
-                    let d2 = dx * dx + dy * dy + dz * dz;
-                    if d2 < best2 {
-                        best2 = d2;
-                        best = d2.sqrt();
-                    }
-                    if d2 < contact2 {
-                        now.insert((di.min(dj), di.max(dj)));
-                    }
-                }
-            }
-            // Next tick's order: this one's, then the drones not airborne now.
-            seen.iter_mut().for_each(|s| *s = false);
-            next.clear();
-            for &(_, d) in &pts {
-                seen[d as usize] = true;
-                next.push(d);
-            }
-            next.extend(order.iter().filter(|d| !seen[**d as usize]));
-            std::mem::swap(&mut order, &mut next);
-        }
-        let fresh = now.iter().filter(|p| !prev.contains(p)).count();
-        events = events.saturating_add(u32::try_from(fresh).unwrap_or(u32::MAX));
-        std::mem::swap(&mut prev, &mut now);
-    }
-    (events, best.is_finite().then_some(best))
-}
-
-fn widest_axis(pts: &[([f64; 3], u32)]) -> usize {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for (p, _) in pts {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    (0..3)
-        .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
-        .unwrap_or(0)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::report::Sample;
-    use proptest::prelude::*;
-
-    fn at(t_s: f64, p: [f64; 3]) -> Sample {
-        Sample {
-            t_s,
-            pos_m: p,
-            vel_mps: [0.0; 3],
-            setpoint_m: p,
-            deflection_m: 0.0,
-        }
-    }
-
-    fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
-        let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
-        (dx * dx + dy * dy + dz * dz).sqrt()
-    }
-
-    /// The O(N²) definition the sweep must agree with.
-    fn brute(traj: &Trajectory) -> (u32, Option<f64>) {
-        let mut best = f64::INFINITY;
-        let mut events = 0;
-        let mut prev: HashSet<(usize, usize)> = HashSet::new();
-        for k in 0..traj.ticks() {
-            let mut now = HashSet::new();
-            for i in 0..traj.drones() {
-                for j in i + 1..traj.drones() {
-                    let (Some(a), Some(b)) = (traj.samples[i].get(k), traj.samples[j].get(k))
-                    else {
-                        continue;
-                    };
-                    if !airborne(a.pos_m) || !airborne(b.pos_m) {
-                        continue;
-                    }
-                    let d = dist3(a.pos_m, b.pos_m);
-                    best = best.min(d);
-                    if d < DRONE_CONTACT_M {
-                        now.insert((i, j));
-                    }
-                }
-            }
-            events += now.difference(&prev).count() as u32;
-            prev = now;
-        }
-        (events, best.is_finite().then_some(best))
-    }
-
-    proptest! {
-        #[test]
-        fn sweep_agrees_with_all_pairs(
-            ticks in prop::collection::vec(
-                prop::collection::vec((-0.6..0.6_f64, -0.6..0.6_f64, 0.0..0.4_f64), 6),
-                1..12,
-            )
-        ) {
-            let mut traj = Trajectory::new(vec![Role::Follower; 6]);
-            for (k, tick) in ticks.iter().enumerate() {
-                for (d, (x, y, z)) in tick.iter().enumerate() {
-                    traj.push(d, at(k as f64 * 0.1, [*x * 0.3, *y, *z]));
-                }
-            }
-            let (ev, best) = drone_pass(&traj);
-            let (ev_b, best_b) = brute(&traj);
-            prop_assert_eq!(ev, ev_b);
-            match (best, best_b) {
-                (Some(a), Some(b)) => prop_assert!((a - b).abs() < 1e-12),
-                (a, b) => prop_assert_eq!(a, b),
-            }
-        }
-    }
-
-    #[test]
-    fn a_line_of_drones_along_one_axis() {
-        // All drones share x and z: the sweep must pick y, and still be exact.
-        let mut traj = Trajectory::new(vec![Role::Follower; 50]);
-        for d in 0..50 {
-            traj.push(
-                d,
-                at(
-                    0.0,
-                    [0.3, d as f64 * 0.2 + if d == 17 { 0.03 } else { 0.0 }, 1.0],
-                ),
-            );
-        }
-        let (ev, best) = drone_pass(&traj);
-        assert_eq!(ev, 0);
-        assert!((best.unwrap() - 0.17).abs() < 1e-12);
-    }
 }

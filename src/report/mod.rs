@@ -26,6 +26,7 @@
 //! Text in plots uses DejaVu Sans, compiled in from `assets/fonts/` and
 //! registered with plotters at first use, so no system font library is needed.
 
+mod closest;
 mod metrics;
 mod plot;
 mod trajectory;

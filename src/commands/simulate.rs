@@ -1,0 +1,261 @@
+//! `simulate`: fly one scene in the simulator with retrieved (`auto`), given
+//! (a JSON file) or named (a scenario id) parameters; write the trajectory
+//! CSV and the plots; print the metrics (the JSON of spec/cli.md). Exit 1 when
+//! the goal is not reached or anything collided.
+
+use crate::cli::GlobalArgs;
+use crate::commands::common::{db_path, load_retriever};
+use crate::describe;
+use crate::error;
+use crate::flight::{self, FlightConfig};
+use crate::params::ImpedanceParams;
+use crate::rag::db::Database;
+use crate::report;
+use crate::scene::Scene;
+use crate::sim::Physics;
+use anyhow::Context;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// The scene file to fly (spec/scene.md).
+    #[arg(long, value_name = "S.json")]
+    pub scene: PathBuf,
+    /// Impedance parameters: `auto` (describe the scene and retrieve), a JSON
+    /// file ({"mass":…, "stiffness":…, "damping":…, "force":…, "separation":…}),
+    /// or a scenario id of the database.
+    #[arg(long, default_value = "auto", value_name = "auto|FILE|ID")]
+    pub params: String,
+    /// Folder for trajectory.csv, trajectory.svg/.png and speed.svg/.png
+    /// [default: out/<scene name>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Jitter the drones' start positions by up to 2 cm, reproducibly (0: none).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Override the scene's number of followers.
+    #[arg(long)]
+    pub followers: Option<u32>,
+    /// Physics mode of the quadrotor model.
+    #[arg(long, value_enum, default_value = "pyb")]
+    pub physics: PhysicsArg,
+    /// Write only the trajectory CSV, no plots.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum PhysicsArg {
+    Pyb,
+    Dyn,
+}
+
+/// Parameters and where they came from (the `retrieval` part of the JSON).
+pub struct Chosen {
+    pub params: ImpedanceParams,
+    pub retrieval: Value,
+}
+
+/// Resolve `--params` for `scene`.
+pub fn choose_params(spec: &str, scene: &Scene, global: &GlobalArgs) -> anyhow::Result<Chosen> {
+    let range_kind = scene
+        .kind()
+        .map(|k| k.range_kind())
+        .unwrap_or(crate::params::ObstacleKind::Soft);
+    if spec == "auto" {
+        let retriever = load_retriever(global)?;
+        let features = describe::features(scene);
+        let text = describe::description(&features);
+        let r = retriever.query(&text, 3)?;
+        let mut v = retriever.json(&text, &r);
+        if let Some(map) = v.as_object_mut() {
+            map.insert(
+                "observed".into(),
+                crate::commands::retrieve::observed_json(scene, &features),
+            );
+        }
+        return Ok(Chosen {
+            params: r.params,
+            retrieval: v,
+        });
+    }
+    let path = Path::new(spec);
+    if path.is_file() {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| error::input(anyhow::anyhow!("{spec}: cannot read: {e}")))?;
+        let params: ImpedanceParams = serde_json::from_str(&text)
+            .map_err(|e| error::input(anyhow::anyhow!("{spec}: not a parameter file: {e}")))?;
+        params
+            .check(range_kind)
+            .map_err(|e| error::input(anyhow::anyhow!("{spec}: {e}")))?;
+        return Ok(Chosen {
+            params,
+            retrieval: json!({ "source": "file", "file": spec, "params": params }),
+        });
+    }
+    let db_file = db_path(global)?;
+    let db = Database::load(&db_file).map_err(error::input)?;
+    let Some(s) = db.find(spec) else {
+        return Err(error::input(anyhow::anyhow!(
+            "--params: {spec:?} is neither `auto`, a file, nor a scenario id of {}",
+            db_file.display()
+        )));
+    };
+    let kind = s.features.kind.map(|k| k.range_kind()).unwrap_or(range_kind);
+    s.params
+        .check(kind)
+        .map_err(|e| error::input(anyhow::anyhow!("scenario {spec}: {e}")))?;
+    Ok(Chosen {
+        params: s.params,
+        retrieval: json!({ "source": "id", "scenario": { "id": s.id, "description": s.description,
+                            "features": s.features }, "params": s.params }),
+    })
+}
+
+/// Paths of the files a flight writes.
+pub struct Outputs {
+    pub trajectory: PathBuf,
+    pub plot: Option<PathBuf>,
+    pub plot_png: Option<PathBuf>,
+    pub speed_plot: Option<PathBuf>,
+    pub speed_plot_png: Option<PathBuf>,
+}
+
+/// Write the CSV and (unless `no_plots`) the plots of a flight into `dir`.
+pub fn write_outputs(
+    dir: &Path,
+    scene: &Scene,
+    f: &flight::Flight,
+    no_plots: bool,
+) -> anyhow::Result<Outputs> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let traj = &f.outcome.trajectory;
+    let csv = dir.join("trajectory.csv");
+    report::write_csv(&csv, traj).with_context(|| format!("writing {}", csv.display()))?;
+    if no_plots {
+        return Ok(Outputs {
+            trajectory: csv,
+            plot: None,
+            plot_png: None,
+            speed_plot: None,
+            speed_plot_png: None,
+        });
+    }
+    let (svg, png) = (dir.join("trajectory.svg"), dir.join("trajectory.png"));
+    let (ssvg, spng) = (dir.join("speed.svg"), dir.join("speed.png"));
+    let status = if f.succeeded() { "goal reached" } else { "FAILED" };
+    report::plot_top_down(scene, traj, &format!("{} — {status}", scene.name), &svg, &png)
+        .with_context(|| format!("plotting {}", svg.display()))?;
+    report::plot_speeds(traj, &format!("{}: speed of each drone", scene.name), &ssvg, &spng)
+        .with_context(|| format!("plotting {}", ssvg.display()))?;
+    Ok(Outputs {
+        trajectory: csv,
+        plot: Some(svg),
+        plot_png: Some(png),
+        speed_plot: Some(ssvg),
+        speed_plot_png: Some(spng),
+    })
+}
+
+/// The simulate JSON of spec/cli.md.
+pub fn flight_json(scene: &Scene, retrieval: &Value, f: &flight::Flight, out: &Outputs) -> Value {
+    let mut v = report::metrics_json(&f.metrics);
+    if let Some(map) = v.as_object_mut() {
+        map.insert("scene".into(), json!(scene.name));
+        map.insert("retrieval".into(), retrieval.clone());
+        map.insert("failure".into(), json!(f.failure));
+        map.insert(
+            "outputs".into(),
+            json!({ "trajectory": out.trajectory, "plot": out.plot, "plot_png": out.plot_png,
+                    "speed_plot": out.speed_plot, "speed_plot_png": out.speed_plot_png }),
+        );
+    }
+    // Put `scene` and `retrieval` first, as in the spec.
+    let mut ordered = serde_json::Map::new();
+    if let Value::Object(mut m) = v {
+        for k in ["scene", "retrieval"] {
+            if let Some(x) = m.shift_remove(k) {
+                ordered.insert(k.into(), x);
+            }
+        }
+        ordered.extend(m);
+    }
+    Value::Object(ordered)
+}
+
+pub fn run(args: SimulateArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
+    let mut scene = Scene::load(&args.scene).map_err(error::input)?;
+    if let Some(n) = args.followers {
+        scene.swarm.followers = n;
+        scene
+            .validate()
+            .map_err(|(f, m)| error::input(anyhow::anyhow!("--followers: {f}: {m}")))?;
+    }
+    let chosen = choose_params(&args.params, &scene, global)?;
+    let mut cfg = FlightConfig {
+        seed: args.seed,
+        ..FlightConfig::default()
+    };
+    cfg.sim.physics = match args.physics {
+        PhysicsArg::Pyb => Physics::Pyb,
+        PhysicsArg::Dyn => Physics::Dyn,
+    };
+    let f = flight::fly(&scene, chosen.params, &cfg).map_err(error::input)?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
+    let outputs = write_outputs(&dir, &scene, &f, args.no_plots)?;
+    if global.json {
+        println!("{}", flight_json(&scene, &chosen.retrieval, &f, &outputs));
+    } else {
+        print!("{}", human(&scene, &chosen, &f, &outputs));
+    }
+    Ok(if f.succeeded() { 0 } else { 1 })
+}
+
+fn opt_m(v: Option<f64>) -> String {
+    v.map_or("—".into(), |x| format!("{x:.2} m"))
+}
+
+fn human(scene: &Scene, c: &Chosen, f: &flight::Flight, out: &Outputs) -> String {
+    let m = &f.metrics;
+    let p = &c.params;
+    let source = c.retrieval["scenario"]["id"]
+        .as_str()
+        .map(|id| format!("scenario {id}"))
+        .unwrap_or_else(|| "file".into());
+    let mut s = format!(
+        "scene:        {} ({} followers)\n\
+         params:       {source}: m {:.2} kg, k {:.2} N/m, d {:.2} N·s/m, F {:.2} N, c {:.2} m\n\
+         result:       {}\n\
+         time to goal: {}\n\
+         collisions:   {}\n\
+         clearance:    hard {}, soft {}, drones {}\n\
+         peak speed:   leader {:.2} m/s, followers {:.2} m/s\n\
+         deflection:   mean {:.3} m\n\
+         trajectory:   {}\n",
+        scene.name,
+        scene.swarm.followers,
+        p.mass,
+        p.stiffness,
+        p.damping,
+        p.force,
+        p.separation,
+        f.failure.as_deref().unwrap_or("goal reached, no collision"),
+        m.time_to_goal_s.map_or("—".into(), |t| format!("{t:.1} s")),
+        m.collisions,
+        opt_m(m.min_clearance_hard_m),
+        opt_m(m.min_clearance_soft_m),
+        opt_m(m.min_drone_distance_m),
+        m.max_speed_leader_mps,
+        m.max_speed_followers_mps,
+        m.mean_deflection_m,
+        out.trajectory.display(),
+    );
+    if let (Some(a), Some(b)) = (&out.plot_png, &out.speed_plot_png) {
+        s.push_str(&format!("plots:        {} , {}\n", a.display(), b.display()));
+    }
+    s
+}
