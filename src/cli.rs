@@ -53,6 +53,12 @@ pub enum Command {
     /// the trajectory, metrics and plots. Exit 1 if the goal is not reached or
     /// anything collided.
     Simulate(crate::commands::simulate::SimulateArgs),
+    /// The paper's four scenarios flown in the simulator with retrieval: a
+    /// results table and the plots (the README's first command).
+    Demo(crate::commands::demo::DemoArgs),
+    /// Run many simulate/retrieve jobs from a batch file in parallel, with
+    /// progress; JSON Lines out, one per job, in job order.
+    Batch(crate::commands::batch::BatchArgs),
     /// Build or check the retrieval database (scenarios.json).
     #[command(subcommand)]
     Db(crate::commands::db::DbCommand),

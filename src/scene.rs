@@ -74,13 +74,13 @@ pub struct Obstacle {
 /// such as `obstacles[1].radius`.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read")]
     Io {
         path: String,
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: not a valid scene file: {source}")]
+    #[error("{path}: not a valid scene file")]
     Json {
         path: String,
         #[source]
@@ -369,7 +369,7 @@ mod tests {
     fn err_field(text: &str) -> String {
         match Scene::from_json_str(text, "t.json").unwrap_err() {
             SceneError::Invalid { field, .. } => field,
-            e => format!("{e}"),
+            e => format!("{:#}", anyhow::Error::from(e)),
         }
     }
 

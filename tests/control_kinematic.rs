@@ -70,7 +70,7 @@ fn fly(scene: &Scene, params: ImpedanceParams) -> Flight {
         .map(|p| Vector3::new(p.x, p.y, alt))
         .collect();
     let mut dump = std::env::var("CONTROL_DUMP").ok().map(|dir| {
-        let name = format!("{dir}/{}-{}.csv", scene.name, params.mass);
+        let name = format!("{dir}/{}-n{n}-{}.csv", scene.name, params.mass);
         std::io::BufWriter::new(std::fs::File::create(name).expect("dump file"))
     });
     let mut vel = vec![Vector3::zeros(); n + 1];
@@ -259,7 +259,7 @@ fn paper_layouts(followers: u32) -> Vec<Scene> {
             followers,
             vec![
                 obstacle(Soft, [-0.9, 0.1], None),
-                obstacle(Soft, [0.6, -1.5], Some(vec![[0.0, 0.6, -1.5], [10.0, 0.6, 1.0]])),
+                obstacle(Soft, [0.8, -1.6], Some(vec![[0.0, 0.8, -1.6], [12.0, 0.8, 1.4]])),
             ],
         ),
     ]

@@ -2,8 +2,10 @@
 //! prints human text or JSON, and returns the process exit code (0, or 1 when a
 //! mission ran but failed). Errors carry their class (see `error`).
 
+pub mod batch;
 pub mod common;
 pub mod db;
+pub mod demo;
 pub mod describe;
 pub mod embed;
 pub mod model;
@@ -19,6 +21,8 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
     match command {
         Command::Retrieve(args) => retrieve::run(args, &global),
         Command::Db(cmd) => db::run(cmd, &global),
+        Command::Batch(args) => batch::run(args, &global),
+        Command::Demo(args) => demo::run(args, &global),
         Command::Simulate(args) => simulate::run(args, &global),
         Command::Embed(args) => embed::run(args, &global),
         Command::Model(cmd) => model::run(cmd, &global),

@@ -59,12 +59,29 @@ pub struct Chosen {
 
 /// Resolve `--params` for `scene`.
 pub fn choose_params(spec: &str, scene: &Scene, global: &GlobalArgs) -> anyhow::Result<Chosen> {
+    choose_params_with(spec, scene, global, None)
+}
+
+/// As [`choose_params`], reusing a loaded retriever for `auto`.
+pub fn choose_params_with(
+    spec: &str,
+    scene: &Scene,
+    global: &GlobalArgs,
+    loaded: Option<&crate::commands::common::Retriever>,
+) -> anyhow::Result<Chosen> {
     let range_kind = scene
         .kind()
         .map(|k| k.range_kind())
         .unwrap_or(crate::params::ObstacleKind::Soft);
     if spec == "auto" {
-        let retriever = load_retriever(global)?;
+        let owned;
+        let retriever = match loaded {
+            Some(r) => r,
+            None => {
+                owned = load_retriever(global)?;
+                &owned
+            }
+        };
         let features = describe::features(scene);
         let text = describe::description(&features);
         let r = retriever.query(&text, 3)?;
@@ -86,9 +103,7 @@ pub fn choose_params(spec: &str, scene: &Scene, global: &GlobalArgs) -> anyhow::
             .map_err(|e| error::input(anyhow::anyhow!("{spec}: cannot read: {e}")))?;
         let params: ImpedanceParams = serde_json::from_str(&text)
             .map_err(|e| error::input(anyhow::anyhow!("{spec}: not a parameter file: {e}")))?;
-        params
-            .check(range_kind)
-            .map_err(|e| error::input(anyhow::anyhow!("{spec}: {e}")))?;
+        check_for_scene(&params, range_kind, spec)?;
         return Ok(Chosen {
             params,
             retrieval: json!({ "source": "file", "file": spec, "params": params }),
@@ -102,15 +117,39 @@ pub fn choose_params(spec: &str, scene: &Scene, global: &GlobalArgs) -> anyhow::
             db_file.display()
         )));
     };
-    let kind = s.features.kind.map(|k| k.range_kind()).unwrap_or(range_kind);
-    s.params
-        .check(kind)
-        .map_err(|e| error::input(anyhow::anyhow!("scenario {spec}: {e}")))?;
+    check_for_scene(&s.params, range_kind, &format!("scenario {spec}"))?;
     Ok(Chosen {
         params: s.params,
         retrieval: json!({ "source": "id", "scenario": { "id": s.id, "description": s.description,
                             "features": s.features }, "params": s.params }),
     })
+}
+
+/// The guardrail for given parameters: inside the safe range of the scene's
+/// kind, or — in simulation only, with a warning — inside the other kind's
+/// range (to compare hard and soft parameters on one layout). Anything outside
+/// both boxes is refused.
+fn check_for_scene(
+    params: &ImpedanceParams,
+    scene_kind: crate::params::ObstacleKind,
+    origin: &str,
+) -> anyhow::Result<()> {
+    use crate::params::ObstacleKind;
+    let Err(e) = params.check(scene_kind) else {
+        return Ok(());
+    };
+    let other = match scene_kind {
+        ObstacleKind::Hard => ObstacleKind::Soft,
+        ObstacleKind::Soft => ObstacleKind::Hard,
+    };
+    if params.check(other).is_ok() {
+        eprintln!(
+            "warning: {origin}: {other} parameters for a scene whose obstacles call for {scene_kind} \
+             ones ({e}); allowed in simulation only"
+        );
+        return Ok(());
+    }
+    Err(error::input(anyhow::anyhow!("{origin}: {e}")))
 }
 
 /// Paths of the files a flight writes.

@@ -11,6 +11,8 @@
 //! memory (circulation sides, stall window); never touches followers.
 
 use super::config::ControlConfig;
+use super::nav::{Blocker, NavGrid};
+use super::safety::Fence;
 use super::ObstacleView;
 use crate::params::ObstacleKind;
 use nalgebra::Vector2;
@@ -113,7 +115,21 @@ pub struct LeaderInput<'a> {
     pub obstacles: &'a [ObstacleView],
     /// Speed cap from the cruise limit, the waiting factor and soft obstacles.
     pub speed_cap_mps: f64,
+    pub fence: &'a Fence,
 }
+
+/// How often the wavefront field is rebuilt (s), and how far the goal may
+/// move before it is rebuilt early (m).
+const REPLAN_S: f64 = 0.2;
+const REPLAN_GOAL_MOVE_M: f64 = 0.05;
+/// Extra inflation of keep-out circles for the wavefront planner (m): it
+/// first looks for a way with room for the APF's repulsion (`WIDE`), and
+/// settles for a tight one (`TIGHT`) when there is none or it is a long detour.
+const PLAN_SLACK_WIDE_M: f64 = 0.2;
+const PLAN_SLACK_TIGHT_M: f64 = 0.05;
+/// The roomy way is taken unless it is longer than this × the tight way + `DETOUR_M`.
+const DETOUR_FACTOR: f64 = 1.3;
+const DETOUR_M: f64 = 0.5;
 
 /// The leader's planner memory.
 #[derive(Debug, Clone, Default)]
@@ -128,6 +144,13 @@ pub struct LeaderPlanner {
     window_open: bool,
     escape_until_s: f64,
     stalls: u32,
+    /// Wavefront fields around generously inflated obstacles (room for the
+    /// APF) and around tightly inflated ones (any way at all).
+    nav_wide: NavGrid,
+    nav_tight: NavGrid,
+    blockers: Vec<Blocker>,
+    planned_at_s: f64,
+    planned_goal_m: Vector2<f64>,
 }
 
 impl LeaderPlanner {
@@ -135,6 +158,8 @@ impl LeaderPlanner {
         LeaderPlanner {
             tie_side: 1.0,
             escape_until_s: f64::NEG_INFINITY,
+            planned_at_s: f64::NEG_INFINITY,
+            planned_goal_m: Vector2::repeat(f64::NAN),
             ..Default::default()
         }
     }
@@ -161,7 +186,13 @@ impl LeaderPlanner {
         if dist < 1e-9 {
             return inp.goal_vel_mps;
         }
-        let to_goal = e / dist;
+        // Attraction: the unit vector to the goal, or to the wavefront
+        // planner's carrot when the goal is out of sight.
+        self.replan(cfg, inp);
+        let to_goal = self
+            .carrot(inp.pos_m, inp.goal_m)
+            .and_then(|c| (c - inp.pos_m).try_normalize(1e-9))
+            .unwrap_or(e / dist);
         let escaping = self.escaping(inp.t_s);
         let (att_w, tan_w) = if escaping {
             (ESCAPE_ATTRACTION, cfg.k_tangent * ESCAPE_TANGENT)
@@ -208,6 +239,43 @@ impl LeaderPlanner {
         dir * inp.speed_cap_mps.min(brake).min(approach)
     }
 
+    fn replan(&mut self, cfg: &ControlConfig, inp: &LeaderInput) {
+        let moved = (inp.goal_m - self.planned_goal_m).norm();
+        if inp.t_s - self.planned_at_s < REPLAN_S && moved < REPLAN_GOAL_MOVE_M {
+            return;
+        }
+        self.planned_at_s = inp.t_s;
+        self.planned_goal_m = inp.goal_m;
+        for (slack, nav) in [
+            (PLAN_SLACK_WIDE_M, &mut self.nav_wide),
+            (PLAN_SLACK_TIGHT_M, &mut self.nav_tight),
+        ] {
+            self.blockers.clear();
+            self.blockers.extend(inp.obstacles.iter().map(|o| Blocker {
+                centre_m: o.pos_m,
+                radius_m: o.radius_m + cfg.margin_m(o.kind) + slack,
+            }));
+            nav.plan(inp.fence, &self.blockers, inp.goal_m);
+        }
+    }
+
+    /// The carrot of the roomy field, unless its way is much longer than the
+    /// tight field's (then the tight one's); None when neither reaches `p`.
+    fn carrot(&self, p: Vector2<f64>, goal_m: Vector2<f64>) -> Option<Vector2<f64>> {
+        let tight = self.nav_tight.cost_m(p);
+        let wide = self.nav_wide.cost_m(p);
+        let use_wide = match (wide, tight) {
+            (Some(w), Some(t)) => w <= DETOUR_FACTOR * t + DETOUR_M,
+            (Some(_), None) => true,
+            _ => false,
+        };
+        if use_wide {
+            self.nav_wide.carrot(p, goal_m)
+        } else {
+            self.nav_tight.carrot(p, goal_m)
+        }
+    }
+
     fn watch_progress(&mut self, cfg: &ControlConfig, t_s: f64, dist_m: f64) {
         if !self.window_open {
             self.window_open = true;
@@ -236,6 +304,11 @@ impl LeaderPlanner {
 mod tests {
     use super::*;
 
+    fn fence() -> Fence {
+        let arena = crate::scene::Arena { min: [-3.0, -3.0], max: [3.0, 3.0], ceiling: 2.5 };
+        Fence::new(&arena, 0.05, 0.3, 1.0)
+    }
+
     fn stand(x: f64, y: f64) -> ObstacleView {
         ObstacleView {
             pos_m: Vector2::new(x, y),
@@ -245,8 +318,9 @@ mod tests {
         }
     }
 
-    fn input<'a>(p: Vector2<f64>, obstacles: &'a [ObstacleView]) -> LeaderInput<'a> {
+    fn input<'a>(p: Vector2<f64>, obstacles: &'a [ObstacleView], fence: &'a Fence) -> LeaderInput<'a> {
         LeaderInput {
+            fence,
             t_s: 0.0,
             pos_m: p,
             vel_mps: Vector2::zeros(),
@@ -261,9 +335,10 @@ mod tests {
     fn free_space_heads_to_goal_at_cruise_and_brakes() {
         let cfg = ControlConfig::default();
         let mut pl = LeaderPlanner::new();
-        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-2.0, 0.0), &[]));
+        let f = fence();
+        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-2.0, 0.0), &[], &f));
         assert!((v - Vector2::new(1.0, 0.0)).norm() < 1e-12);
-        let v = pl.desired_velocity(&cfg, &input(Vector2::new(1.95, 0.0), &[]));
+        let v = pl.desired_velocity(&cfg, &input(Vector2::new(1.95, 0.0), &[], &f));
         assert!(v.norm() <= 1.5 * 0.05 + 1e-12);
     }
 
@@ -273,7 +348,8 @@ mod tests {
         let mut pl = LeaderPlanner::new();
         let obs = [stand(0.0, 0.0)];
         // Inside d0 of the keep-out circle, exactly on the line to the goal.
-        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-0.5, 0.0), &obs));
+        let f = fence();
+        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-0.5, 0.0), &obs, &f));
         assert!(v.y.abs() > 0.3, "a sideways component gets around it: {v:?}");
     }
 

@@ -90,6 +90,9 @@ pub struct ControlConfig {
     /// Drone–drone separation between references (m, centre to centre;
     /// reduced to 90 % of the formation's own spacing if that is smaller).
     pub drone_sep_m: f64,
+    /// The safety stage keeps references at least this far apart (m; reduced
+    /// to 80 % of the formation's spacing if that is smaller).
+    pub min_drone_gap_m: f64,
     /// Gain of the drone–drone repulsion (1/s).
     pub k_sep_per_s: f64,
     /// Geofence: the arena shrunk by this margin (m), and the ceiling lowered by
@@ -154,6 +157,7 @@ impl Default for ControlConfig {
             min_leader_speed_frac: 0.25,
             rejoin_m: 0.1,
             drone_sep_m: 0.3,
+            min_drone_gap_m: 0.2,
             k_sep_per_s: 3.0,
             geofence_margin_m: 0.05,
             ceiling_margin_m: 0.3,
@@ -231,6 +235,7 @@ impl ControlConfig {
             ("min_leader_speed_frac", self.min_leader_speed_frac),
             ("rejoin_m", self.rejoin_m),
             ("drone_sep_m", self.drone_sep_m),
+            ("min_drone_gap_m", self.min_drone_gap_m),
             ("k_sep_per_s", self.k_sep_per_s),
             ("geofence_margin_m", self.geofence_margin_m),
             ("ceiling_margin_m", self.ceiling_margin_m),

@@ -28,7 +28,10 @@
 //!    tangential term around obstacles that block the way and a stall
 //!    detector that flips it and wall-follows. Speed: cruise cap × the
 //!    link-stretch factor (below), slower near soft obstacles, braking to
-//!    the goal (≤ √(2·a·dist), ≤ gain·dist); acceleration limited.
+//!    the goal (≤ √(2·a·dist), ≤ gain·dist); acceleration limited. When
+//!    the goal is out of sight, the unit attraction points instead at the
+//!    carrot of a wavefront planner (`nav`) over the inflated obstacles, so
+//!    pockets between obstacles, posts and walls are not local minima.
 //! 2. **Followers** (`impedance`, `formation`): slot oᵢ on a circle of radius
 //!    c (the retrieved separation) at 90° + 2πi/N. The follower's reference
 //!    is a virtual mass tied to its slot sᵢ = leader + oᵢ:
@@ -69,6 +72,7 @@ pub mod config;
 pub mod formation;
 pub mod grid;
 pub mod impedance;
+pub mod nav;
 pub mod obstacle_link;
 pub mod safety;
 mod swarm;

@@ -33,6 +33,8 @@ pub struct SwarmController {
     leader_start_m: Vector2<f64>,
     slots: Vec<Vector2<f64>>,
     sep_m: f64,
+    /// The smallest distance the safety stage keeps between references.
+    gap_m: f64,
     link: LinkModel,
     obstacle_links: ObstacleLinks,
     leader: Ref,
@@ -103,6 +105,9 @@ impl SwarmController {
         let sep_m = cfg
             .drone_sep_m
             .min(0.9 * formation::min_spacing_m(followers, params.separation));
+        let gap_m = cfg
+            .min_drone_gap_m
+            .min(0.8 * formation::min_spacing_m(followers, params.separation));
         let leader = Ref { p: leader_start_m, v: Vector2::zeros() };
         Ok(SwarmController {
             cfg,
@@ -116,6 +121,7 @@ impl SwarmController {
             drone_pts: Vec::with_capacity(followers + 1),
             slots,
             sep_m,
+            gap_m,
             link,
             obstacle_links,
             leader,
@@ -186,7 +192,7 @@ impl SwarmController {
         self.drone_pts.clear();
         self.drone_pts.push(self.leader.p);
         self.drone_pts.extend(self.followers.iter().map(|r| r.p));
-        self.drone_grid.rebuild(&self.drone_pts, self.sep_m);
+        self.drone_grid.rebuild(&self.drone_pts, self.sep_m.max(2.0 * self.gap_m));
 
         let leader_prev = self.leader;
         let a_leader = self.step_leader(inp, &fence, goal, dt);
@@ -320,6 +326,7 @@ impl SwarmController {
                 goal_vel_mps: goal_vel,
                 obstacles: inp.obstacles,
                 speed_cap_mps: cap,
+                fence,
             },
         );
         // The planned velocity is the state (acceleration-limited); the
@@ -335,6 +342,7 @@ impl SwarmController {
         for o in inp.obstacles {
             self.discs.push(keep_out(&cfg, o, prev.p));
         }
+        self.push_drone_discs(0, prev.p);
         let p = safety::safe_target(prev.p, prev.p + v * dt, dt, cfg.safety_speed_mps, &self.discs, fence);
         let v_new = (p - prev.p) / dt;
         self.leader = Ref { p, v: v_new };
@@ -373,6 +381,7 @@ impl SwarmController {
         if !self.links[i].is_finite() {
             self.links[i] = LinkState::default();
         }
+        self.push_drone_discs(i + 1, prev.p);
         let defl = self.deflections[i];
         let free = self.leader.p + slot + self.links[i].x_m + defl.offset_m();
 
@@ -401,6 +410,18 @@ impl SwarmController {
             }
         }
         Ref { p, v: (p - prev.p) / dt }
+    }
+
+    /// Keep-out discs around the other references near `p` (previous
+    /// positions), so the safety stage never lets two targets meet.
+    fn push_drone_discs(&mut self, me: usize, p: Vector2<f64>) {
+        let r = self.gap_m;
+        let Self { drone_grid, drone_pts, discs, .. } = self;
+        drone_grid.for_each_within(drone_pts, p, 2.0 * r, |j, _| {
+            if j != me {
+                discs.push(Disc { centre_m: drone_pts[j], radius_m: r });
+            }
+        });
     }
 
     /// Repulsion of reference `me` (0 = leader) from the others within the

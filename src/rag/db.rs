@@ -76,13 +76,13 @@ pub struct Provenance {
 
 #[derive(Debug, thiserror::Error)]
 pub enum DbError {
-    #[error("{path}: cannot read the database: {source}")]
+    #[error("{path}: cannot read the database")]
     Io {
         path: String,
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: not a valid scenarios.json: {source}")]
+    #[error("{path}: not a valid scenarios.json")]
     Json {
         path: String,
         #[source]
@@ -205,7 +205,7 @@ mod tests {
     fn field_of(text: &str) -> String {
         match Database::from_json_str(text, "db.json").unwrap_err() {
             DbError::Invalid { field, .. } => field,
-            e => e.to_string(),
+            e => format!("{:#}", anyhow::Error::from(e)),
         }
     }
 

@@ -8,7 +8,9 @@
 //! know about scenarios, or print anything.
 
 use crate::rag::model::ModelFiles;
-use candle_core::{DType, Device, Tensor};
+use candle_core::safetensors::MmapedSafetensors;
+use candle_core::{DType, Device, Shape, Tensor};
+use candle_nn::var_builder::SimpleBackend;
 use candle_nn::VarBuilder;
 use candle_transformers::models::bert::{BertModel, Config};
 use std::path::{Path, PathBuf};
@@ -74,15 +76,10 @@ impl Embedder {
             error,
         };
         // SAFETY: the file was verified by `model`; mapping it is sound as long as
-        // nobody rewrites it while we run (the installer renames new files in).
-        let vb = unsafe {
-            VarBuilder::from_mmaped_safetensors(
-                std::slice::from_ref(&files.safetensors),
-                DType::F32,
-                &device,
-            )
-        }
-        .map_err(weights_err)?;
+        // nobody rewrites it in place while we load (the installer renames new
+        // files in). The tensors are copied out; the map is dropped after load.
+        let st = unsafe { MmapedSafetensors::new(&files.safetensors) }.map_err(weights_err)?;
+        let vb = VarBuilder::from_backend(Box::new(PretransposedLinears(st)), DType::F32, device.clone());
         let model = BertModel::load(vb, &config).map_err(weights_err)?;
         Ok(Embedder {
             model,
@@ -165,6 +162,76 @@ impl Embedder {
                 })
             })
             .collect()
+    }
+}
+
+/// Serves the weights from the memory-mapped file, storing each encoder
+/// linear layer's `(out, in)` weight transposed: as a `(in, out)` row-major
+/// buffer seen through a `.t()` view. `Linear` multiplies by `weight.t()`,
+/// which is then contiguous, so gemm reads the weights in place instead of
+/// re-packing the whole matrix on every call (that packing was ~40% of a
+/// 24-token query). Values are unchanged: only their layout is.
+struct PretransposedLinears(MmapedSafetensors);
+
+impl PretransposedLinears {
+    fn load_transposed(&self, name: &str, dev: &Device) -> candle_core::Result<Tensor> {
+        let view = self.0.get(name)?;
+        let (out, inp) = match (DType::try_from(view.dtype())?, view.shape()) {
+            (DType::F32, &[out, inp]) => (out, inp),
+            _ => return self.0.load(name, dev),
+        };
+        let bytes = view.data();
+        if bytes.len() != out * inp * 4 {
+            candle_core::bail!("{name}: {} bytes for shape ({out}, {inp})", bytes.len());
+        }
+        let value = |o: usize, i: usize| {
+            let at = (o * inp + i) * 4;
+            f32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
+        };
+        // Blocked so reads and writes both stay in cache.
+        const BLOCK: usize = 32;
+        let mut t = vec![0f32; out * inp];
+        for o0 in (0..out).step_by(BLOCK) {
+            for i0 in (0..inp).step_by(BLOCK) {
+                for i in i0..(i0 + BLOCK).min(inp) {
+                    for o in o0..(o0 + BLOCK).min(out) {
+                        t[i * out + o] = value(o, i);
+                    }
+                }
+            }
+        }
+        Tensor::from_vec(t, (inp, out), dev)?.t()
+    }
+}
+
+impl SimpleBackend for PretransposedLinears {
+    fn get(
+        &self,
+        s: Shape,
+        name: &str,
+        _: candle_nn::Init,
+        dtype: DType,
+        dev: &Device,
+    ) -> candle_core::Result<Tensor> {
+        let tensor = self.get_unchecked(name, dtype, dev)?;
+        if tensor.shape() != &s {
+            candle_core::bail!("{name}: shape {:?}, expected {s:?}", tensor.shape());
+        }
+        Ok(tensor)
+    }
+
+    fn get_unchecked(&self, name: &str, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        let linear = name.starts_with("encoder.") && name.ends_with(".weight");
+        let tensor = if linear {
+            self.load_transposed(name, dev)?
+        } else {
+            self.0.load(name, dev)?
+        };
+        tensor.to_dtype(dtype)
+    }
+
+    fn contains_tensor(&self, name: &str) -> bool {
+        self.0.get(name).is_ok()
     }
 }
 

@@ -39,7 +39,7 @@ pub enum RetrieveError {
     QueryNotFinite,
     #[error("the index is empty")]
     Empty,
-    #[error("scenario {id}: refusing its parameters: {source}")]
+    #[error("scenario {id}: refusing its parameters")]
     Guardrail {
         id: String,
         #[source]

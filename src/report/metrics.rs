@@ -241,9 +241,9 @@ fn obstacle_pass(
         }
     }
     let (mut min_hard, mut min_soft) = (f64::INFINITY, f64::INFINITY);
-    for j in 0..n {
-        let clearance = min_d2[j].sqrt() - obs.radius_m[j];
-        if obs.hard[j] {
+    for ((d2, r), hard) in min_d2.iter().zip(&obs.radius_m).zip(&obs.hard) {
+        let clearance = d2.sqrt() - r;
+        if *hard {
             min_hard = min_hard.min(clearance);
         } else {
             min_soft = min_soft.min(clearance);

@@ -233,11 +233,14 @@ fn speed(s: &Sample) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
+/// (chart area, legend area).
+type Split<DB> = (DrawingArea<DB, Shift>, DrawingArea<DB, Shift>);
+
 /// Split off the title and the legend column; returns (chart area, legend area).
 fn frame<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
-) -> Result<(DrawingArea<DB, Shift>, DrawingArea<DB, Shift>), ReportError> {
+) -> Result<Split<DB>, ReportError> {
     root.fill(&WHITE).map_err(draw_err)?;
     let body = root.titled(title, font(22)).map_err(draw_err)?;
     let (w, _) = body.dim_in_pixel();
@@ -328,7 +331,7 @@ fn top_down<DB: DrawingBackend>(
     let mut entries = Vec::new();
 
     // Obstacles at t = 0, their paths dashed and their final positions faint.
-    let mut moving = false;
+    let mut moving: Option<RGBColor> = None;
     for kind in [ObstacleKind::Soft, ObstacleKind::Hard] {
         let (color, name) = match kind {
             ObstacleKind::Soft => (SOFT, "soft obstacle (alive)"),
@@ -338,7 +341,7 @@ fn top_down<DB: DrawingBackend>(
         for o in scene.obstacles.iter().filter(|o| o.kind == kind) {
             any = true;
             if let Some(path) = o.path.as_ref().filter(|p| p.len() > 1) {
-                moving = true;
+                moving = moving.or(Some(color));
                 let pts: Vec<(f64, f64)> = path.iter().map(|w| (w[1], w[2])).collect();
                 let end = pts[pts.len() - 1];
                 chart
@@ -369,11 +372,11 @@ fn top_down<DB: DrawingBackend>(
             entries.push(entry(name, Swatch::Disc(color.mix(0.6), color.to_rgba())));
         }
     }
-    if moving {
-        entries.push(entry("obstacle path", Swatch::Dashed(HARD.to_rgba())));
+    if let Some(color) = moving {
+        entries.push(entry("obstacle path", Swatch::Dashed(color.to_rgba())));
         entries.push(entry(
             "obstacle at the end",
-            Swatch::Disc(HARD.mix(0.15), HARD.mix(0.4)),
+            Swatch::Disc(color.mix(0.15), color.mix(0.4)),
         ));
     }
     if let Some(g) = &scene.gate {
@@ -509,7 +512,8 @@ fn speeds<DB: DrawingBackend>(
             .collect()
     };
     // (label, colour, width, points)
-    let mut lines: Vec<(String, RGBAColor, u32, Vec<(f64, f64)>)> = Vec::new();
+    type Curve = (String, RGBAColor, u32, Vec<(f64, f64)>);
+    let mut lines: Vec<Curve> = Vec::new();
     let peak = |pts: &[(f64, f64)]| pts.iter().map(|p| p.1).fold(0.0, f64::max);
     for d in (0..traj.drones()).filter(|d| traj.role(*d) == Role::Leader) {
         let pts = curve(d);

@@ -1,0 +1,138 @@
+//! `demo`: the paper's four scenarios (bundled in the binary) flown in the
+//! simulator with retrieval — describe, embed, retrieve, fly — with a results
+//! table like the paper's and the plots of every flight in one folder.
+
+use crate::cli::GlobalArgs;
+use crate::commands::common::load_retriever;
+use crate::commands::retrieve::observed_json;
+use crate::commands::simulate::{flight_json, write_outputs};
+use crate::describe;
+use crate::error;
+use crate::flight::{self, FlightConfig};
+use crate::scene::Scene;
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// The paper's four scenarios, as shipped in assets/scenes/.
+pub const PAPER_SCENES: [(&str, &str); 4] = [
+    (
+        "scenario-1-static-hard",
+        include_str!("../../assets/scenes/scenario-1-static-hard.json"),
+    ),
+    (
+        "scenario-2-static-soft",
+        include_str!("../../assets/scenes/scenario-2-static-soft.json"),
+    ),
+    (
+        "scenario-3-dynamic-hard",
+        include_str!("../../assets/scenes/scenario-3-dynamic-hard.json"),
+    ),
+    (
+        "scenario-4-dynamic-soft",
+        include_str!("../../assets/scenes/scenario-4-dynamic-soft.json"),
+    ),
+];
+
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// Folder for the plots and trajectories (one subfolder per scenario).
+    #[arg(long, default_value = "out/demo", value_name = "DIR")]
+    pub out: PathBuf,
+    /// Fly these scene files instead of the paper's four.
+    #[arg(long, value_name = "S.json")]
+    pub scene: Vec<PathBuf>,
+}
+
+pub fn run(args: DemoArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
+    let scenes: Vec<Scene> = if args.scene.is_empty() {
+        PAPER_SCENES
+            .iter()
+            .map(|(name, text)| Scene::from_json_str(text, name).map_err(error::input))
+            .collect::<Result<_, _>>()?
+    } else {
+        args.scene
+            .iter()
+            .map(|p| Scene::load(p).map_err(error::input))
+            .collect::<Result<_, _>>()?
+    };
+    let retriever = load_retriever(global)?;
+    let mut rows = Vec::new();
+    for scene in &scenes {
+        let features = describe::features(scene);
+        let text = describe::description(&features);
+        let r = retriever.query(&text, 3)?;
+        let mut v = retriever.json(&text, &r);
+        if let Some(m) = v.as_object_mut() {
+            m.insert("observed".into(), observed_json(scene, &features));
+        }
+        if !global.quiet && !global.json {
+            eprintln!(
+                "{}: retrieved {} (distance {:.4})",
+                scene.name, retriever.db.scenarios[r.scenario].id, r.distance
+            );
+        }
+        rows.push((scene, r.params, v));
+    }
+    if !global.quiet && !global.json {
+        eprintln!("flying {} missions in the simulator…", rows.len());
+    }
+    let flights: Vec<_> = rows
+        .par_iter()
+        .map(|(scene, params, _)| flight::fly(scene, *params, &FlightConfig::default()))
+        .collect::<Result<_, _>>()
+        .map_err(error::input)?;
+    let mut results = Vec::new();
+    let mut all_ok = true;
+    for ((scene, _, retrieval), f) in rows.iter().zip(&flights) {
+        let outputs = write_outputs(&args.out.join(&scene.name), scene, f, false)?;
+        all_ok &= f.succeeded();
+        results.push(flight_json(scene, retrieval, f, &outputs));
+    }
+    if global.json {
+        println!(
+            "{}",
+            json!({ "out": args.out, "all_succeeded": all_ok, "missions": results })
+        );
+    } else {
+        print!("{}", table(&rows, &flights));
+        println!("plots and trajectories: {}/", args.out.display());
+    }
+    Ok(if all_ok { 0 } else { 1 })
+}
+
+type Row<'a> = (&'a Scene, crate::params::ImpedanceParams, serde_json::Value);
+
+fn table(rows: &[Row], flights: &[flight::Flight]) -> String {
+    let mut s = String::new();
+    s.push_str(&format!(
+        "\n{:<25} {:<18} {:>5} {:>5} {:>6} {:>7} {:>7} {:>7} {:>7} {:>6} {:>5}  {}\n",
+        "scenario", "retrieved", "k", "m", "c (m)", "vL m/s", "vF m/s", "hard m", "soft m",
+        "goal s", "coll", "result"
+    ));
+    let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.2}"));
+    for ((scene, p, r), f) in rows.iter().zip(flights) {
+        let m = &f.metrics;
+        s.push_str(&format!(
+            "{:<25} {:<18} {:>5.2} {:>5.2} {:>6.2} {:>7.2} {:>7.2} {:>7} {:>7} {:>6} {:>5}  {}\n",
+            scene.name,
+            r["scenario"]["id"].as_str().unwrap_or("?"),
+            p.stiffness,
+            p.mass,
+            p.separation,
+            m.max_speed_leader_mps,
+            m.max_speed_followers_mps,
+            opt(m.min_clearance_hard_m),
+            opt(m.min_clearance_soft_m),
+            m.time_to_goal_s.map_or("—".into(), |t| format!("{t:.1}")),
+            m.collisions,
+            f.failure.as_deref().unwrap_or("ok"),
+        ));
+    }
+    s.push_str(
+        "\nvL/vF: peak speed of the leader / of any follower, from the raw simulated \
+         velocities (no smoothing).\nhard/soft: smallest distance from a drone's centre to \
+         an obstacle's surface (gate posts count as hard).\n",
+    );
+    s
+}
