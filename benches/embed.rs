@@ -2,10 +2,14 @@
 //! one 24-token query (tokenize + forward + pool), one 128-token text, and a
 //! batch of the 8 reference sentences. Needs the model (`impedancegpt model
 //! fetch`). Threads: set RAYON_NUM_THREADS to compare (candle's matmul uses it).
+//! The `cpu/` group times the same queries in CPU time of all the process's
+//! threads (from /proc, Linux only), which a busy shared machine disturbs far
+//! less than wall time.
 //!
 //!     cargo bench --bench embed
 //!     RAYON_NUM_THREADS=1 cargo bench --bench embed
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, Criterion};
 use impedancegpt::rag::embed::Embedder;
 use impedancegpt::rag::model;
@@ -58,9 +62,70 @@ fn bench(c: &mut Criterion) {
     });
 }
 
+/// CPU time of every thread of this process, in ns (sum of the first field
+/// of /proc/self/task/*/schedstat).
+fn process_cpu_ns() -> f64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0.0;
+    };
+    tasks
+        .filter_map(|t| t.ok())
+        .filter_map(|t| std::fs::read_to_string(t.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .sum()
+}
+
+struct CpuTime;
+
+impl Measurement for CpuTime {
+    type Intermediate = f64;
+    type Value = f64;
+    fn start(&self) -> f64 {
+        process_cpu_ns()
+    }
+    fn end(&self, start: f64) -> f64 {
+        process_cpu_ns() - start
+    }
+    fn add(&self, a: &f64, b: &f64) -> f64 {
+        a + b
+    }
+    fn zero(&self) -> f64 {
+        0.0
+    }
+    fn to_f64(&self, v: &f64) -> f64 {
+        *v
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        static WALL: WallTime = WallTime;
+        WALL.formatter()
+    }
+}
+
+fn bench_cpu(c: &mut Criterion<CpuTime>) {
+    let files = model::resolve(None).unwrap_or_else(|e| panic!("{e}"));
+    let embedder = Embedder::load(&files).unwrap_or_else(|e| panic!("{e}"));
+    let long = vec![UNIT_9; 14].join(" ");
+    let mut group = c.benchmark_group("cpu");
+    group.bench_function("model_load", |b| {
+        b.iter(|| black_box(Embedder::load(&model::resolve(None).unwrap()).unwrap()))
+    });
+    group.bench_function("embed_24_tokens", |b| {
+        b.iter(|| black_box(embedder.embed(black_box(QUERY_24)).unwrap()))
+    });
+    group.bench_function("embed_128_tokens", |b| {
+        b.iter(|| black_box(embedder.embed(black_box(&long)).unwrap()))
+    });
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30);
     targets = bench
 }
-criterion_main!(benches);
+criterion_group! {
+    name = cpu_benches;
+    config = Criterion::default().with_measurement(CpuTime).sample_size(30);
+    targets = bench_cpu
+}
+criterion_main!(benches, cpu_benches);

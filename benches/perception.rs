@@ -25,15 +25,25 @@ fn frame_jpeg() -> Vec<u8> {
         ])
     });
     let mut out = Vec::new();
-    img.write_to(&mut Cursor::new(&mut out), ImageFormat::Jpeg).unwrap();
+    img.write_to(&mut Cursor::new(&mut out), ImageFormat::Jpeg)
+        .unwrap();
     out
 }
 
 fn answers() -> Vec<ClassAnswer> {
     let text = [
-        (ObjectClass::Human, r#" <points x1="25.0" y1="50.0" x2="40.0" y2="52.0" x3="31.5" y3="70.2" alt="human">human</points>"#),
-        (ObjectClass::Stand, r#"Counting the <points x1="75.0" y1="30.0" x2="80.1" y2="62.4" alt="cylindrical stand">cylindrical stand</points> shows a total of 2."#),
-        (ObjectClass::Gate, r#"<points coords="1 1 500 200 2 500 800" alt="gate post">gate post</points>"#),
+        (
+            ObjectClass::Human,
+            r#" <points x1="25.0" y1="50.0" x2="40.0" y2="52.0" x3="31.5" y3="70.2" alt="human">human</points>"#,
+        ),
+        (
+            ObjectClass::Stand,
+            r#"Counting the <points x1="75.0" y1="30.0" x2="80.1" y2="62.4" alt="cylindrical stand">cylindrical stand</points> shows a total of 2."#,
+        ),
+        (
+            ObjectClass::Gate,
+            r#"<points coords="1 1 500 200 2 500 800" alt="gate post">gate post</points>"#,
+        ),
     ];
     text.iter()
         .map(|(class, answer)| ClassAnswer {

@@ -77,7 +77,13 @@ fn fly(scene: &Scene, params: ImpedanceParams) -> Flight {
     let mut targets = pos.clone();
     let mut views: Vec<ObstacleView> = Vec::new();
     let mut out = TickOutput::default();
-    let mut followers = vec![AgentState { pos_m: Vector3::zeros(), vel_mps: Vector3::zeros() }; n];
+    let mut followers = vec![
+        AgentState {
+            pos_m: Vector3::zeros(),
+            vel_mps: Vector3::zeros()
+        };
+        n
+    ];
     let dt = 1.0 / PHYSICS_HZ as f64;
     let mut f = Flight {
         reached: false,
@@ -97,12 +103,18 @@ fn fly(scene: &Scene, params: ImpedanceParams) -> Flight {
         if k % CONTROL_EVERY == 0 {
             obstacle_views(scene, t, &mut views);
             for (s, (p, v)) in followers.iter_mut().zip(pos.iter().zip(&vel).skip(1)) {
-                *s = AgentState { pos_m: *p, vel_mps: *v };
+                *s = AgentState {
+                    pos_m: *p,
+                    vel_mps: *v,
+                };
             }
             let input = TickInput {
                 t_s: t,
                 dt_s: CONTROL_EVERY as f64 * dt,
-                leader: AgentState { pos_m: pos[0], vel_mps: vel[0] },
+                leader: AgentState {
+                    pos_m: pos[0],
+                    vel_mps: vel[0],
+                },
                 followers: &followers,
                 goal_m: scene.goal_at(t),
                 obstacles: &views,
@@ -123,14 +135,21 @@ fn fly(scene: &Scene, params: ImpedanceParams) -> Flight {
                 }
                 writeln!(w, "{line}").expect("dump");
             }
-            assert!(out.targets_m.iter().all(|p| p.iter().all(|v| v.is_finite())));
+            assert!(out
+                .targets_m
+                .iter()
+                .all(|p| p.iter().all(|v| v.is_finite())));
             targets.copy_from_slice(&out.targets_m);
         }
         // The drones: first-order lag with a speed cap.
         for i in 0..=n {
             let want = (targets[i] - pos[i]) / LAG_S;
             let s = want.norm();
-            let v = if s > DRONE_MAX_SPEED_MPS { want * (DRONE_MAX_SPEED_MPS / s) } else { want };
+            let v = if s > DRONE_MAX_SPEED_MPS {
+                want * (DRONE_MAX_SPEED_MPS / s)
+            } else {
+                want
+            };
             let before = pos[i];
             pos[i] += v * dt;
             vel[i] = v;
@@ -182,7 +201,13 @@ fn obstacle(kind: ObstacleKind, pos: [f64; 2], path: Option<Vec<[f64; 3]>>) -> O
         ObstacleKind::Soft => ("human", HUMAN_RADIUS_M),
         ObstacleKind::Hard => ("cylindrical stand", STAND_RADIUS_M),
     };
-    Obstacle { kind, label: label.into(), pos, radius, path }
+    Obstacle {
+        kind,
+        label: label.into(),
+        pos,
+        radius,
+        path,
+    }
 }
 
 fn scene(
@@ -216,8 +241,17 @@ fn scene(
 /// stand, a walking person, each with a gate between start and goal.
 fn paper_layouts(followers: u32) -> Vec<Scene> {
     use ObstacleKind::{Hard, Soft};
-    let arena = || Arena { min: [-2.0, -2.0], max: [2.0, 2.0], ceiling: 2.5 };
-    let gate = || Some(Gate { posts: [[-0.1, 0.6], [-0.1, -0.6]], post_radius: 0.05 });
+    let arena = || Arena {
+        min: [-2.0, -2.0],
+        max: [2.0, 2.0],
+        ceiling: 2.5,
+    };
+    let gate = || {
+        Some(Gate {
+            posts: [[-0.1, 0.6], [-0.1, -0.6]],
+            post_radius: 0.05,
+        })
+    };
     let (start, goal) = ([-1.5, 1.0], [1.5, -1.0]);
     vec![
         scene(
@@ -227,7 +261,10 @@ fn paper_layouts(followers: u32) -> Vec<Scene> {
             goal,
             gate(),
             followers,
-            vec![obstacle(Hard, [-0.8, 0.45], None), obstacle(Hard, [0.8, -0.45], None)],
+            vec![
+                obstacle(Hard, [-0.8, 0.45], None),
+                obstacle(Hard, [0.8, -0.45], None),
+            ],
         ),
         scene(
             "paper-2-static-soft",
@@ -236,7 +273,10 @@ fn paper_layouts(followers: u32) -> Vec<Scene> {
             goal,
             gate(),
             followers,
-            vec![obstacle(Soft, [-0.9, 0.1], None), obstacle(Soft, [0.9, -0.2], None)],
+            vec![
+                obstacle(Soft, [-0.9, 0.1], None),
+                obstacle(Soft, [0.9, -0.2], None),
+            ],
         ),
         scene(
             "paper-3-dynamic-hard",
@@ -247,7 +287,11 @@ fn paper_layouts(followers: u32) -> Vec<Scene> {
             followers,
             vec![
                 obstacle(Hard, [-0.8, 0.45], None),
-                obstacle(Hard, [0.8, 1.3], Some(vec![[0.0, 0.8, 1.3], [10.0, 0.8, -1.5]])),
+                obstacle(
+                    Hard,
+                    [0.8, 1.3],
+                    Some(vec![[0.0, 0.8, 1.3], [10.0, 0.8, -1.5]]),
+                ),
             ],
         ),
         scene(
@@ -259,7 +303,11 @@ fn paper_layouts(followers: u32) -> Vec<Scene> {
             followers,
             vec![
                 obstacle(Soft, [-0.9, 0.1], None),
-                obstacle(Soft, [0.8, -1.6], Some(vec![[0.0, 0.8, -1.6], [12.0, 0.8, 1.4]])),
+                obstacle(
+                    Soft,
+                    [0.8, -1.6],
+                    Some(vec![[0.0, 0.8, -1.6], [12.0, 0.8, 1.4]]),
+                ),
             ],
         ),
     ]
@@ -286,11 +334,25 @@ fn seg_dist(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
 /// walls, start and goal (and the formation's first slots) clear, and a
 /// moving obstacle's whole sweep clear of start, goal, posts and others.
 fn random_layout(seed: u64, followers: u32) -> Scene {
-    const GAP: f64 = 0.3;
     let mut rng = StdRng::seed_from_u64(seed);
+    // Draw until at least one obstacle fits (a small arena may refuse all).
+    loop {
+        let s = try_random_layout(&mut rng, seed, followers);
+        if !s.obstacles.is_empty() {
+            return s;
+        }
+    }
+}
+
+fn try_random_layout(rng: &mut StdRng, seed: u64, followers: u32) -> Scene {
+    const GAP: f64 = 0.3;
     let w = rng.random_range(2.0..=4.0);
     let h = rng.random_range(2.0..=4.0);
-    let arena = Arena { min: [-w / 2.0, -h / 2.0], max: [w / 2.0, h / 2.0], ceiling: 2.5 };
+    let arena = Arena {
+        min: [-w / 2.0, -h / 2.0],
+        max: [w / 2.0, h / 2.0],
+        ceiling: 2.5,
+    };
     let v = |x: f64, y: f64| Vector2::new(x, y);
     // Start on one side, goal on the opposite one (left/right or bottom/top).
     let along_x = rng.random_bool(0.5);
@@ -311,7 +373,10 @@ fn random_layout(seed: u64, followers: u32) -> Scene {
     let half_gap = rng.random_range(0.45..0.7);
     let posts = [mid + across * half_gap, mid - across * half_gap];
     let inside = |p: Vector2<f64>, m: f64| {
-        p.x > arena.min[0] + m && p.x < arena.max[0] - m && p.y > arena.min[1] + m && p.y < arena.max[1] - m
+        p.x > arena.min[0] + m
+            && p.x < arena.max[0] - m
+            && p.y > arena.min[1] + m
+            && p.y < arena.max[1] - m
     };
     let gate = posts.iter().all(|p| inside(*p, 0.06)).then(|| Gate {
         posts: [[posts[0].x, posts[0].y], [posts[1].x, posts[1].y]],
@@ -323,7 +388,8 @@ fn random_layout(seed: u64, followers: u32) -> Scene {
     let mut starts = vec![s];
     for c in [HARD.separation, SOFT.separation] {
         for i in 0..followers {
-            let ang = std::f64::consts::FRAC_PI_2 + std::f64::consts::TAU * i as f64 / followers as f64;
+            let ang =
+                std::f64::consts::FRAC_PI_2 + std::f64::consts::TAU * i as f64 / followers as f64;
             starts.push(s + v(ang.cos(), ang.sin()) * c);
         }
     }
@@ -345,9 +411,17 @@ fn random_layout(seed: u64, followers: u32) -> Scene {
     let mut obstacles = Vec::new();
     for _ in 0..count {
         for _try in 0..400 {
-            let kind = if rng.random_bool(0.5) { ObstacleKind::Soft } else { ObstacleKind::Hard };
+            let kind = if rng.random_bool(0.5) {
+                ObstacleKind::Soft
+            } else {
+                ObstacleKind::Hard
+            };
             let k = keep_out_m(kind);
-            let r = if kind == ObstacleKind::Soft { HUMAN_RADIUS_M } else { STAND_RADIUS_M };
+            let r = if kind == ObstacleKind::Soft {
+                HUMAN_RADIUS_M
+            } else {
+                STAND_RADIUS_M
+            };
             let p0 = v(
                 rng.random_range(arena.min[0] + r..arena.max[0] - r),
                 rng.random_range(arena.min[1] + r..arena.max[1] - r),
@@ -369,14 +443,19 @@ fn random_layout(seed: u64, followers: u32) -> Scene {
             // Followers start clear of the obstacle's keep-out at t = 0.
             ok &= starts.iter().all(|&x| (x - p0).norm() >= k + 0.05);
             if let Some(gt) = &gate {
-                ok &= gt.posts.iter().all(|q| d_to(v(q[0], q[1])) >= k + post_keep + GAP);
+                ok &= gt
+                    .posts
+                    .iter()
+                    .all(|q| d_to(v(q[0], q[1])) >= k + post_keep + GAP);
             }
             ok &= placed.iter().all(|(q0, q1, kk)| {
                 let kk = keep_out_m(*kk);
                 let need = k + kk + GAP;
                 match (p1, q1) {
                     // Two sweeps: keep them from meeting anywhere.
-                    (Some(_), Some(q1)) => seg_dist(*q0, p0, end) >= need && seg_dist(*q1, p0, end) >= need,
+                    (Some(_), Some(q1)) => {
+                        seg_dist(*q0, p0, end) >= need && seg_dist(*q1, p0, end) >= need
+                    }
                     (Some(_), None) => d_to(*q0) >= need,
                     (None, Some(q1)) => seg_dist(p0, *q0, *q1) >= need,
                     (None, None) => (p0 - q0).norm() >= need,
@@ -394,7 +473,15 @@ fn random_layout(seed: u64, followers: u32) -> Scene {
             break;
         }
     }
-    scene(&format!("random-{seed}"), arena, [s.x, s.y], [g.x, g.y], gate, followers, obstacles)
+    scene(
+        &format!("random-{seed}"),
+        arena,
+        [s.x, s.y],
+        [g.x, g.y],
+        gate,
+        followers,
+        obstacles,
+    )
 }
 
 /// A parameter set drawn from anywhere in the Table 1 box of `kind`.
@@ -452,11 +539,22 @@ fn paper_layouts_are_flown_safely_and_hard_is_faster_than_soft() {
                 soft.peak_leader_mps, soft.min_clear_hard_m, soft.min_clear_soft_m, soft.min_drone_gap_m,
                 hard.peak_near_soft_mps, soft.peak_near_soft_mps,
             );
-            check(&format!("{} n={followers} hard", s.name), &hard, &mut failures);
-            check(&format!("{} n={followers} soft", s.name), &soft, &mut failures);
+            check(
+                &format!("{} n={followers} hard", s.name),
+                &hard,
+                &mut failures,
+            );
+            check(
+                &format!("{} n={followers} soft", s.name),
+                &soft,
+                &mut failures,
+            );
             let ratio = hard.peak_follower_mps / soft.peak_follower_mps;
             if ratio < 1.3 {
-                failures.push(format!("{} n={followers}: hard/soft peak follower speed {ratio:.2} < 1.3", s.name));
+                failures.push(format!(
+                    "{} n={followers}: hard/soft peak follower speed {ratio:.2} < 1.3",
+                    s.name
+                ));
             }
             // Slower around people: no drone near a person's body exceeds
             // the soft speed cap by more than the tracking slack.
@@ -474,16 +572,24 @@ fn paper_layouts_are_flown_safely_and_hard_is_faster_than_soft() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
+/// 200 layouts by default; `CONTROL_LAYOUTS=N` runs a bigger sweep.
 #[test]
 fn random_layouts_are_flown_safely() {
-    const LAYOUTS: u64 = 200;
-    let runs: Vec<(String, Flight, usize)> = (0..LAYOUTS)
+    let layouts: u64 = std::env::var("CONTROL_LAYOUTS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(200);
+    let runs: Vec<(String, Flight, usize)> = (0..layouts)
         .into_par_iter()
         .flat_map_iter(|seed| {
             [2u32, 4].into_iter().map(move |n| {
                 let s = random_layout(seed, n);
                 let p = random_params(seed * 7 + n as u64, scene_params_kind(&s));
-                (format!("{} n={n} {p:?}", s.name), fly(&s, p), s.obstacles.len())
+                (
+                    format!("{} n={n} {p:?}", s.name),
+                    fly(&s, p),
+                    s.obstacles.len(),
+                )
             })
         })
         .collect();
@@ -499,6 +605,11 @@ fn random_layouts_are_flown_safely() {
     for (_, _, c) in &runs {
         by_count[(*c).min(4)] += 1;
     }
+    let near = runs
+        .iter()
+        .map(|(_, f, _)| f.peak_near_soft_mps)
+        .fold(0.0, f64::max);
+    eprintln!("random layouts: peak speed of any drone within 0.5 m of a person {near:.2} m/s");
     eprintln!(
         "random layouts: {ok}/{} flights ok; obstacles per layout (0..4): {:?}; min clearance hard {:.3} m, soft {:.3} m, drones {:.3} m; peak follower {:.2} m/s; slowest {:.1} s; stalls {}",
         runs.len(),
@@ -510,7 +621,45 @@ fn random_layouts_are_flown_safely() {
         fold(|f| f.time_s, 0.0, f64::max),
         runs.iter().map(|(_, f, _)| f.stalls).sum::<u32>(),
     );
-    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+/// The same random layouts flown with the example hard and soft sets.
+#[test]
+fn hard_flies_faster_than_soft_on_random_layouts() {
+    const LAYOUTS: u64 = 40;
+    let ratios: Vec<(u64, f64, Flight, Flight)> = (1000..1000 + LAYOUTS)
+        .into_par_iter()
+        .map(|seed| {
+            let s = random_layout(seed, 2 + 2 * (seed % 2) as u32);
+            let (h, f) = (fly(&s, HARD), fly(&s, SOFT));
+            (seed, h.peak_follower_mps / f.peak_follower_mps, h, f)
+        })
+        .collect();
+    let mut failures = Vec::new();
+    for (seed, r, h, f) in &ratios {
+        check(&format!("random-{seed} hard"), h, &mut failures);
+        check(&format!("random-{seed} soft"), f, &mut failures);
+        if *r < 1.3 {
+            failures.push(format!(
+                "random-{seed}: hard/soft peak follower speed {r:.2} < 1.3"
+            ));
+        }
+    }
+    let min = ratios.iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
+    let mean = ratios.iter().map(|r| r.1).sum::<f64>() / ratios.len() as f64;
+    let peak = |g: fn(&(u64, f64, Flight, Flight)) -> f64| ratios.iter().map(g).fold(0.0, f64::max);
+    eprintln!(
+        "hard vs soft on {LAYOUTS} random layouts: peak follower ratio min {min:.2}, mean {mean:.2}; highest peaks hard {:.2} m/s, soft {:.2} m/s",
+        peak(|r| r.2.peak_follower_mps),
+        peak(|r| r.3.peak_follower_mps),
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]

@@ -41,7 +41,10 @@ fn embedder() -> &'static Embedder {
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
 }
 
 #[test]
@@ -53,10 +56,19 @@ fn matches_sentence_transformers_reference() {
         assert_eq!(e.tokens, s.n_tokens, "sentence {} token count", s.index);
         let ids = embedder().tokenize(&s.text).unwrap();
         assert_eq!(ids.len(), s.n_tokens, "sentence {}", s.index);
-        assert_eq!(&ids[..s.token_ids_head.len()], &s.token_ids_head[..], "sentence {}", s.index);
+        assert_eq!(
+            &ids[..s.token_ids_head.len()],
+            &s.token_ids_head[..],
+            "sentence {}",
+            s.index
+        );
         assert_eq!(e.vector.len(), EMBEDDING_DIM);
         let diff = max_abs_diff(&e.vector, &s.embedding);
-        assert!(diff <= TOLERANCE, "sentence {}: max |diff| {diff:e}", s.index);
+        assert!(
+            diff <= TOLERANCE,
+            "sentence {}: max |diff| {diff:e}",
+            s.index
+        );
     }
 }
 
@@ -69,8 +81,16 @@ fn squared_distances_match_reference() {
         .collect();
     for (pair, want) in &reference.pairwise_l2_first5 {
         let (i, j) = pair.split_once('-').unwrap();
-        let (a, b) = (&vectors[i.parse::<usize>().unwrap()], &vectors[j.parse::<usize>().unwrap()]);
-        let l2 = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt();
+        let (a, b) = (
+            &vectors[i.parse::<usize>().unwrap()],
+            &vectors[j.parse::<usize>().unwrap()],
+        );
+        let l2 = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f32>()
+            .sqrt();
         assert!((l2 - want).abs() < 1e-5, "pair {pair}: {l2} vs {want}");
     }
 }
@@ -78,14 +98,21 @@ fn squared_distances_match_reference() {
 #[test]
 fn batch_equals_single() {
     let reference = reference();
-    let texts: Vec<&str> = reference.sentences.iter().map(|s| s.text.as_str()).collect();
+    let texts: Vec<&str> = reference
+        .sentences
+        .iter()
+        .map(|s| s.text.as_str())
+        .collect();
     let batch = embedder().embed_many(&texts).unwrap();
     assert_eq!(batch.len(), texts.len());
     for (text, b) in texts.iter().zip(&batch) {
         let single = embedder().embed(text).unwrap();
         assert_eq!(b.tokens, single.tokens);
         let diff = max_abs_diff(&b.vector, &single.vector);
-        assert!(diff <= 1e-6, "{text:.40}: batch vs single max |diff| {diff:e}");
+        assert!(
+            diff <= 1e-6,
+            "{text:.40}: batch vs single max |diff| {diff:e}"
+        );
     }
     assert!(embedder().embed_many(&[]).unwrap().is_empty());
 }
@@ -99,9 +126,18 @@ fn embed_command_prints_the_json_document() {
         .args(["embed", "--json", "--text", &s.text])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let keys: Vec<&str> = doc.as_object().unwrap().keys().map(String::as_str).collect();
+    let keys: Vec<&str> = doc
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
     assert_eq!(keys.len(), 3, "{keys:?}");
     assert_eq!(doc["text"], s.text.as_str());
     assert_eq!(doc["tokens"], s.n_tokens);
@@ -113,7 +149,11 @@ fn embed_command_prints_the_json_document() {
         .args(["embed", "--json", "--text", ""])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["tokens"], 2);
 }

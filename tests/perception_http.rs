@@ -79,9 +79,11 @@ async fn chat_requests(server: &MockServer) -> Vec<Request> {
         .collect()
 }
 
-const HUMANS_V1: &str = r#" <points x1="25.0" y1="50.0" x2="40.0" y2="52.0" alt="human">human</points>"#;
+const HUMANS_V1: &str =
+    r#" <points x1="25.0" y1="50.0" x2="40.0" y2="52.0" alt="human">human</points>"#;
 const STANDS_COUNTING: &str = r#"Counting the <points x1="75.0" y1="30.0" x2="75.2" y2="30.1" alt="cylindrical stand">cylindrical stand</points> shows a total of 2."#;
-const GATE_MOLMO2: &str = r#"<points coords="1 1 500 200 2 500 800" alt="gate post">gate post</points>"#;
+const GATE_MOLMO2: &str =
+    r#"<points coords="1 1 500 200 2 500 800" alt="gate post">gate post</points>"#;
 
 #[tokio::test]
 async fn every_format_and_the_requests_are_right() {
@@ -89,7 +91,11 @@ async fn every_format_and_the_requests_are_right() {
     mount_models(&server).await;
     mount_answers(
         &server,
-        [("human", HUMANS_V1, "stop"), ("stand", STANDS_COUNTING, "stop"), ("gate", GATE_MOLMO2, "stop")],
+        [
+            ("human", HUMANS_V1, "stop"),
+            ("stand", STANDS_COUNTING, "stop"),
+            ("gate", GATE_MOLMO2, "stop"),
+        ],
     )
     .await;
     let dir = tempfile::tempdir().unwrap();
@@ -98,8 +104,16 @@ async fn every_format_and_the_requests_are_right() {
 
     assert_eq!(p.model, MODEL);
     assert_eq!(p.image.sent_px, [1008, 567]);
-    let soft: Vec<_> = p.obstacles.iter().filter(|o| o.kind == ObstacleKind::Soft).collect();
-    let hard: Vec<_> = p.obstacles.iter().filter(|o| o.kind == ObstacleKind::Hard).collect();
+    let soft: Vec<_> = p
+        .obstacles
+        .iter()
+        .filter(|o| o.kind == ObstacleKind::Soft)
+        .collect();
+    let hard: Vec<_> = p
+        .obstacles
+        .iter()
+        .filter(|o| o.kind == ObstacleKind::Hard)
+        .collect();
     assert_eq!((soft.len(), hard.len()), (2, 1), "{:?}", p.obstacles);
     assert!((soft[0].pos[0] + 0.5).abs() < 1e-9 && soft[0].pos[1].abs() < 1e-9);
     assert!((hard[0].pos[0] - 0.5).abs() < 1e-9 && (hard[0].pos[1] - 0.4).abs() < 1e-9);
@@ -108,7 +122,11 @@ async fn every_format_and_the_requests_are_right() {
     assert_eq!(p.features.kind, Some(SceneKind::Mixed));
     assert_eq!((p.features.before_gate, p.features.after_gate), (2, 1));
     // The counting sentence said 2 but one of its points is a duplicate.
-    assert!(p.warnings.iter().any(|w| w.contains("says 2")), "{:?}", p.warnings);
+    assert!(
+        p.warnings.iter().any(|w| w.contains("says 2")),
+        "{:?}",
+        p.warnings
+    );
     assert!(p.scene.validate().is_ok());
     let observed = impedancegpt::perception::observed_json(&p);
     assert_eq!(observed["kind"], "mixed");
@@ -118,7 +136,10 @@ async fn every_format_and_the_requests_are_right() {
     assert_eq!(reqs.len(), 3, "one request per class");
     let mut classes_seen = Vec::new();
     for r in &reqs {
-        assert_eq!(r.headers.get("authorization").unwrap().to_str().unwrap(), format!("Bearer {KEY}"));
+        assert_eq!(
+            r.headers.get("authorization").unwrap().to_str().unwrap(),
+            format!("Bearer {KEY}")
+        );
         let raw = String::from_utf8_lossy(&r.body);
         assert!(!raw.contains(KEY), "the key must travel only in the header");
         assert!(!r.url.as_str().contains(KEY));
@@ -130,23 +151,39 @@ async fn every_format_and_the_requests_are_right() {
         assert_eq!(messages.len(), 1, "one user message, no system message");
         assert_eq!(messages[0]["role"], "user");
         let content = messages[0]["content"].as_array().unwrap();
-        let text: Vec<&str> = content.iter().filter(|c| c["type"] == "text").map(|c| c["text"].as_str().unwrap()).collect();
+        let text: Vec<&str> = content
+            .iter()
+            .filter(|c| c["type"] == "text")
+            .map(|c| c["text"].as_str().unwrap())
+            .collect();
         let urls: Vec<&str> = content
             .iter()
             .filter(|c| c["type"] == "image_url")
             .map(|c| c["image_url"]["url"].as_str().unwrap())
             .collect();
         assert_eq!((text.len(), urls.len()), (1, 1));
-        assert!(urls[0].starts_with("data:image/jpeg;base64,"), "{}", &urls[0][..40]);
+        assert!(
+            urls[0].starts_with("data:image/jpeg;base64,"),
+            "{}",
+            &urls[0][..40]
+        );
         let named: Vec<ObjectClass> = ObjectClass::ALL
             .into_iter()
             .filter(|c| text[0].to_lowercase().contains(c.name()))
             .collect();
-        assert_eq!(named.len(), 1, "prompt {:?} must name exactly one class", text[0]);
+        assert_eq!(
+            named.len(),
+            1,
+            "prompt {:?} must name exactly one class",
+            text[0]
+        );
         classes_seen.push(named[0]);
     }
     classes_seen.sort_by_key(|c| c.name());
-    assert_eq!(classes_seen, vec![ObjectClass::Gate, ObjectClass::Human, ObjectClass::Stand]);
+    assert_eq!(
+        classes_seen,
+        vec![ObjectClass::Gate, ObjectClass::Human, ObjectClass::Stand]
+    );
 }
 
 #[tokio::test]
@@ -161,17 +198,42 @@ async fn retries_503_then_succeeds_and_reads_a_truncated_answer() {
         .mount(&server)
         .await;
     let truncated = r#"<points x1="10" y1="50" x2="30" y2="50" x3="60" y3="5"#;
-    mount_answers(&server, [("human", truncated, "length"), ("stand", "There are none.", "stop"), ("gate", "There are none.", "stop")]).await;
+    mount_answers(
+        &server,
+        [
+            ("human", truncated, "length"),
+            ("stand", "There are none.", "stop"),
+            ("gate", "There are none.", "stop"),
+        ],
+    )
+    .await;
     let dir = tempfile::tempdir().unwrap();
     let img = write_image(dir.path(), "a.png", 64, 64, ImageFormat::Png);
     let mut o = options(&server, img);
     o.vlm.model = Some("molmo".into());
     let p = perceive_async(&o).await.unwrap();
-    assert_eq!(p.obstacles.len(), 2, "the complete points of the cut-off answer");
-    assert!(p.warnings.iter().any(|w| w.contains("cut off")), "{:?}", p.warnings);
-    assert_eq!(chat_requests(&server).await.len(), 4, "three classes plus one retry");
+    assert_eq!(
+        p.obstacles.len(),
+        2,
+        "the complete points of the cut-off answer"
+    );
+    assert!(
+        p.warnings.iter().any(|w| w.contains("cut off")),
+        "{:?}",
+        p.warnings
+    );
+    assert_eq!(
+        chat_requests(&server).await.len(),
+        4,
+        "three classes plus one retry"
+    );
     // The model was given: no discovery request.
-    assert!(server.received_requests().await.unwrap().iter().all(|r| r.url.path() != "/v1/models"));
+    assert!(server
+        .received_requests()
+        .await
+        .unwrap()
+        .iter()
+        .all(|r| r.url.path() != "/v1/models"));
 }
 
 async fn failing(status: u16, body: Value) -> (PerceptionError, usize) {
@@ -192,29 +254,60 @@ async fn failing(status: u16, body: Value) -> (PerceptionError, usize) {
 
 #[tokio::test]
 async fn auth_refusal_is_not_retried_and_says_what_to_check() {
-    let (e, n) = failing(401, json!({"error": {"message": "Unauthorized", "type": "invalid_request_error"}})).await;
+    let (e, n) = failing(
+        401,
+        json!({"error": {"message": "Unauthorized", "type": "invalid_request_error"}}),
+    )
+    .await;
     assert_eq!(n, 1);
     assert_eq!(e.class(), impedancegpt::error::ErrorClass::External);
     let line = e.to_string();
-    assert!(line.contains("HTTP 401") && line.contains("IMPEDANCEGPT_VLM_API_KEY") && line.contains("/v1/chat/completions"), "{line}");
+    assert!(
+        line.contains("HTTP 401")
+            && line.contains("IMPEDANCEGPT_VLM_API_KEY")
+            && line.contains("/v1/chat/completions"),
+        "{line}"
+    );
     assert!(!line.contains(KEY) && !line.contains('\n'));
-    let (e, n) = failing(400, json!({"object": "error", "message": "too many images", "code": 400})).await;
+    let (e, n) = failing(
+        400,
+        json!({"object": "error", "message": "too many images", "code": 400}),
+    )
+    .await;
     assert_eq!(n, 1);
     assert!(e.to_string().contains("too many images"));
 }
 
 #[tokio::test]
 async fn plain_500_is_retried_once() {
-    let (e, n) = failing(500, json!({"object": "error", "message": "boom", "code": 500})).await;
+    let (e, n) = failing(
+        500,
+        json!({"object": "error", "message": "boom", "code": 500}),
+    )
+    .await;
     assert_eq!(n, 2);
-    assert!(matches!(e, PerceptionError::Vlm(VlmError::Status { status: 500, attempts: 2, .. })), "{e}");
+    assert!(
+        matches!(
+            e,
+            PerceptionError::Vlm(VlmError::Status {
+                status: 500,
+                attempts: 2,
+                ..
+            })
+        ),
+        "{e}"
+    );
 }
 
 #[tokio::test]
 async fn a_hang_times_out() {
     let server = MockServer::start().await;
     Mock::given(method("POST"))
-        .respond_with(ResponseTemplate::new(200).set_body_json(completion("x", "stop")).set_delay(Duration::from_secs(30)))
+        .respond_with(
+            ResponseTemplate::new(200)
+                .set_body_json(completion("x", "stop"))
+                .set_delay(Duration::from_secs(30)),
+        )
         .mount(&server)
         .await;
     let dir = tempfile::tempdir().unwrap();
@@ -224,7 +317,13 @@ async fn a_hang_times_out() {
     o.vlm.request_timeout = Duration::from_millis(200);
     o.vlm.retries = 1;
     let e = perceive_async(&o).await.unwrap_err();
-    assert!(matches!(e, PerceptionError::Vlm(VlmError::Timeout { attempts: 2, .. })), "{e}");
+    assert!(
+        matches!(
+            e,
+            PerceptionError::Vlm(VlmError::Timeout { attempts: 2, .. })
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("--vlm-timeout-s"));
 }
 
@@ -232,7 +331,9 @@ async fn a_hang_times_out() {
 async fn malformed_json_is_an_external_failure() {
     let server = MockServer::start().await;
     Mock::given(method("POST"))
-        .respond_with(ResponseTemplate::new(200).set_body_raw("{\"choices\": [ {\"mess", "application/json"))
+        .respond_with(
+            ResponseTemplate::new(200).set_body_raw("{\"choices\": [ {\"mess", "application/json"),
+        )
         .mount(&server)
         .await;
     let dir = tempfile::tempdir().unwrap();
@@ -240,7 +341,10 @@ async fn malformed_json_is_an_external_failure() {
     let mut o = options(&server, img);
     o.vlm.model = Some(MODEL.into());
     let e = perceive_async(&o).await.unwrap_err();
-    assert!(matches!(e, PerceptionError::Vlm(VlmError::BadReply { .. })), "{e}");
+    assert!(
+        matches!(e, PerceptionError::Vlm(VlmError::BadReply { .. })),
+        "{e}"
+    );
     assert_eq!(e.class(), impedancegpt::error::ErrorClass::External);
 }
 
@@ -250,7 +354,14 @@ fn describe(args: &[&str], url: &str) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_impedancegpt"))
         .arg("describe")
         .args(args)
-        .args(["--vlm-url", url, "--vlm-retries", "1", "--vlm-timeout-s", "10"])
+        .args([
+            "--vlm-url",
+            url,
+            "--vlm-retries",
+            "1",
+            "--vlm-timeout-s",
+            "10",
+        ])
         .env("IMPEDANCEGPT_VLM_API_KEY", KEY)
         .env_remove("IMPEDANCEGPT_VLM_URL")
         .output()
@@ -275,17 +386,36 @@ async fn run_describe(args: Vec<String>, url: String) -> (i32, String, String) {
 async fn binary_exit_codes_0_2_3() {
     let server = MockServer::start().await;
     mount_models(&server).await;
-    mount_answers(&server, [("human", HUMANS_V1, "stop"), ("stand", STANDS_COUNTING, "stop"), ("gate", GATE_MOLMO2, "stop")]).await;
+    mount_answers(
+        &server,
+        [
+            ("human", HUMANS_V1, "stop"),
+            ("stand", STANDS_COUNTING, "stop"),
+            ("gate", GATE_MOLMO2, "stop"),
+        ],
+    )
+    .await;
     let url = format!("{}/v1", server.uri());
     let dir = tempfile::tempdir().unwrap();
     let img = write_image(dir.path(), "arena.png", 400, 300, ImageFormat::Png);
     let scene_out = dir.path().join("seen.json");
     let s = |v: &str| v.to_string();
-    let base = vec![s("--image"), img.display().to_string(), s("--start"), s("-0.9,0"), s("--goal"), s("0.9,0")];
+    let base = vec![
+        s("--image"),
+        img.display().to_string(),
+        s("--start"),
+        s("-0.9,0"),
+        s("--goal"),
+        s("0.9,0"),
+    ];
 
     // 0: JSON on stdout, and a valid scene file written.
     let mut ok = base.clone();
-    ok.extend([s("--json"), s("--write-scene"), scene_out.display().to_string()]);
+    ok.extend([
+        s("--json"),
+        s("--write-scene"),
+        scene_out.display().to_string(),
+    ]);
     let (code, out, err) = run_describe(ok, url.clone()).await;
     assert_eq!(code, 0, "{err}");
     let v: Value = serde_json::from_str(out.trim()).unwrap();
@@ -300,7 +430,10 @@ async fn binary_exit_codes_0_2_3() {
     // 0: human text too.
     let (code, out, _) = run_describe(base.clone(), url.clone()).await;
     assert_eq!(code, 0);
-    assert!(out.contains("description:") && out.contains("cylindrical stand"), "{out}");
+    assert!(
+        out.contains("description:") && out.contains("cylindrical stand"),
+        "{out}"
+    );
 
     // 2: not an image; start outside the arena; a bad camera file.
     let fake = dir.path().join("notes.png");
@@ -309,7 +442,10 @@ async fn binary_exit_codes_0_2_3() {
     bad[1] = fake.display().to_string();
     let (code, _, err) = run_describe(bad, url.clone()).await;
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("notes.png") && err.contains("not a PNG or JPEG"), "{err}");
+    assert!(
+        err.contains("notes.png") && err.contains("not a PNG or JPEG"),
+        "{err}"
+    );
     let mut outside = base.clone();
     outside[3] = s("-3,0");
     let (code, _, err) = run_describe(outside, url.clone()).await;
@@ -325,7 +461,9 @@ async fn binary_exit_codes_0_2_3() {
     // 3: the key is refused.
     let refusing = MockServer::start().await;
     Mock::given(method("GET"))
-        .respond_with(ResponseTemplate::new(401).set_body_json(json!({"error": {"message": "Unauthorized"}})))
+        .respond_with(
+            ResponseTemplate::new(401).set_body_json(json!({"error": {"message": "Unauthorized"}})),
+        )
         .mount(&refusing)
         .await;
     let (code, _, err) = run_describe(base.clone(), format!("{}/v1", refusing.uri())).await;
@@ -333,7 +471,11 @@ async fn binary_exit_codes_0_2_3() {
     assert!(err.contains("401") && !err.contains(KEY), "{err}");
 
     // 3: nothing listens.
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     let (code, _, err) = run_describe(base.clone(), format!("http://127.0.0.1:{port}/v1")).await;
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("unreachable"), "{err}");

@@ -42,7 +42,12 @@ pub struct PerceptionFlags {
     #[arg(long, value_name = "X,Y,W,H")]
     pub crop: Option<Crop>,
     /// The arena rectangle in metres: MINX,MINY,MAXX,MAXY.
-    #[arg(long, value_name = "MINX,MINY,MAXX,MAXY", default_value = "-1,-1,1,1", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "MINX,MINY,MAXX,MAXY",
+        default_value = "-1,-1,1,1",
+        allow_hyphen_values = true
+    )]
     pub arena: String,
     /// Follower drones in the written scene.
     #[arg(long, default_value_t = 2)]
@@ -54,14 +59,24 @@ pub struct PerceptionFlags {
 
 impl PerceptionFlags {
     /// The options for `perceive`; bad flags are exit 2.
-    pub fn options(&self, image: PathBuf, start: [f64; 2], goal: [f64; 2]) -> anyhow::Result<PerceiveOptions> {
+    pub fn options(
+        &self,
+        image: PathBuf,
+        start: [f64; 2],
+        goal: [f64; 2],
+    ) -> anyhow::Result<PerceiveOptions> {
         let mut o = PerceiveOptions::new(image, start, goal);
         o.crop = self.crop;
         o.camera = self.camera.clone();
         let mut vlm = VlmConfig::from_env(self.vlm_url.clone());
         vlm.model = self.vlm_model.clone();
-        if !(self.vlm_timeout_s.is_finite() && self.vlm_timeout_s > 0.0 && self.vlm_timeout_s <= 86_400.0) {
-            return Err(error::input(anyhow::anyhow!("--vlm-timeout-s must be a positive number of seconds")));
+        if !(self.vlm_timeout_s.is_finite()
+            && self.vlm_timeout_s > 0.0
+            && self.vlm_timeout_s <= 86_400.0)
+        {
+            return Err(error::input(anyhow::anyhow!(
+                "--vlm-timeout-s must be a positive number of seconds"
+            )));
         }
         vlm.request_timeout = Duration::from_secs_f64(self.vlm_timeout_s);
         vlm.connect_timeout = vlm.connect_timeout.min(vlm.request_timeout);
@@ -70,7 +85,9 @@ impl PerceptionFlags {
         for p in &self.prompt {
             let (name, text) = p.split_once('=').unwrap_or((p.as_str(), ""));
             let class = ObjectClass::from_name(name.trim()).ok_or_else(|| {
-                error::input(anyhow::anyhow!("--prompt {p:?}: the class must be human, stand or gate"))
+                error::input(anyhow::anyhow!(
+                    "--prompt {p:?}: the class must be human, stand or gate"
+                ))
             })?;
             o.prompts.set(class, text.to_string());
         }
@@ -86,7 +103,11 @@ impl PerceptionFlags {
 
 /// `X,Y` → [x, y] (for `--start` / `--goal`).
 pub fn parse_xy(s: &str) -> Result<[f64; 2], String> {
-    let v: Vec<f64> = s.split(',').map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| format!("expected X,Y in metres, found {s:?}"))?;
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("expected X,Y in metres, found {s:?}"))?;
     match v.as_slice() {
         [x, y] if x.is_finite() && y.is_finite() => Ok([*x, *y]),
         _ => Err(format!("expected X,Y in metres, found {s:?}")),
@@ -94,10 +115,15 @@ pub fn parse_xy(s: &str) -> Result<[f64; 2], String> {
 }
 
 fn parse_floats(s: &str, n: usize, flag: &str) -> anyhow::Result<Vec<f64>> {
-    let v: Option<Vec<f64>> = s.split(',').map(|p| p.trim().parse::<f64>().ok().filter(|v| v.is_finite())).collect();
+    let v: Option<Vec<f64>> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect();
     match v {
         Some(v) if v.len() == n => Ok(v),
-        _ => Err(error::input(anyhow::anyhow!("{flag} {s:?}: expected {n} comma-separated numbers"))),
+        _ => Err(error::input(anyhow::anyhow!(
+            "{flag} {s:?}: expected {n} comma-separated numbers"
+        ))),
     }
 }
 
@@ -120,7 +146,9 @@ pub struct DescribeArgs {
 }
 
 pub fn run(args: DescribeArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
-    let opts = args.perception.options(args.image.clone(), args.start, args.goal)?;
+    let opts = args
+        .perception
+        .options(args.image.clone(), args.start, args.goal)?;
     let p = perception::perceive(&opts).map_err(|e| e.into_cli())?;
     if !global.quiet {
         for w in &p.warnings {
@@ -134,7 +162,10 @@ pub fn run(args: DescribeArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             .with_context(|| format!("writing the scene to {}", path.display()))?;
     }
     if global.json {
-        println!("{}", serde_json::to_string(&describe_json(&p, args.write_scene.as_ref()))?);
+        println!(
+            "{}",
+            serde_json::to_string(&describe_json(&p, args.write_scene.as_ref()))?
+        );
     } else {
         print!("{}", human(&p, args.write_scene.as_ref()));
     }
@@ -165,8 +196,15 @@ fn human(p: &Perception, written: Option<&PathBuf>) -> String {
     let _ = writeln!(
         s,
         "image:       {}x{} px, sent {}x{} px (crop {},{} {}x{}), model {}",
-        g.original_px[0], g.original_px[1], g.sent_px[0], g.sent_px[1], g.crop.x_px, g.crop.y_px,
-        g.crop.width_px, g.crop.height_px, p.model
+        g.original_px[0],
+        g.original_px[1],
+        g.sent_px[0],
+        g.sent_px[1],
+        g.crop.x_px,
+        g.crop.y_px,
+        g.crop.width_px,
+        g.crop.height_px,
+        p.model
     );
     for a in &p.answers {
         let pts: Vec<String> = p
@@ -175,23 +213,49 @@ fn human(p: &Perception, written: Option<&PathBuf>) -> String {
             .filter(|q| q.class == a.class)
             .map(|q| format!("({:.1}%, {:.1}%)", q.image.x_pct, q.image.y_pct))
             .collect();
-        let _ = writeln!(s, "{:<12} {} point(s) {}  [{}]", format!("{}:", a.class.name()), pts.len(), pts.join(" "), a.prompt);
+        let _ = writeln!(
+            s,
+            "{:<12} {} point(s) {}  [{}]",
+            format!("{}:", a.class.name()),
+            pts.len(),
+            pts.join(" "),
+            a.prompt
+        );
     }
-    let _ = writeln!(s, "obstacles:{}", if p.obstacles.is_empty() { "   none" } else { "" });
+    let _ = writeln!(
+        s,
+        "obstacles:{}",
+        if p.obstacles.is_empty() {
+            "   none"
+        } else {
+            ""
+        }
+    );
     for o in &p.obstacles {
-        let _ = writeln!(s, "  {:<4} {:<18} ({:+.2}, {:+.2}) m, radius {:.2} m", o.kind, o.label, o.pos[0], o.pos[1], o.radius);
+        let _ = writeln!(
+            s,
+            "  {:<4} {:<18} ({:+.2}, {:+.2}) m, radius {:.2} m",
+            o.kind, o.label, o.pos[0], o.pos[1], o.radius
+        );
     }
     match &p.gate {
         Some(gate) => {
             let [a, b] = gate.posts;
-            let _ = writeln!(s, "gate:        posts ({:+.2}, {:+.2}) and ({:+.2}, {:+.2}) m", a[0], a[1], b[0], b[1]);
+            let _ = writeln!(
+                s,
+                "gate:        posts ({:+.2}, {:+.2}) and ({:+.2}, {:+.2}) m",
+                a[0], a[1], b[0], b[1]
+            );
         }
         None => {
             let _ = writeln!(s, "gate:        none seen");
         }
     }
     let f = &p.features;
-    let kind = f.kind.map(|k| k.to_string()).unwrap_or_else(|| "none".into());
+    let kind = f
+        .kind
+        .map(|k| k.to_string())
+        .unwrap_or_else(|| "none".into());
     let sp = |v: Option<crate::describe::Spacing>| match v {
         Some(crate::describe::Spacing::Close) => "close",
         Some(crate::describe::Spacing::Wide) => "wide",

@@ -28,7 +28,11 @@ pub fn run(args: EmbedArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     } else {
         let values: Vec<String> = e.vector.iter().map(|x| x.to_string()).collect();
         println!("tokens: {}", e.tokens);
-        println!("embedding ({} floats): {}", e.vector.len(), values.join(" "));
+        println!(
+            "embedding ({} floats): {}",
+            e.vector.len(),
+            values.join(" ")
+        );
     }
     Ok(0)
 }

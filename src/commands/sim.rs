@@ -8,6 +8,7 @@ use crate::error;
 use crate::sim::bench::{self, BenchReport};
 use crate::sim::trace::Trace;
 use crate::sim::validate::{self, ValidationReport};
+use crate::sim::Physics;
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -40,6 +41,15 @@ pub struct BenchArgs {
     /// Simulated seconds.
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// Physics mode (the peer benchmark's is pyb).
+    #[arg(long, value_enum, default_value = "pyb")]
+    pub physics: PhysicsArg,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum PhysicsArg {
+    Pyb,
+    Dyn,
 }
 
 pub fn run(cmd: SimCommand, global: &GlobalArgs) -> anyhow::Result<u8> {
@@ -116,7 +126,11 @@ fn run_bench(args: BenchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             args.seconds
         )));
     }
-    let report = bench::run(args.drones, args.seconds);
+    let physics = match args.physics {
+        PhysicsArg::Pyb => Physics::Pyb,
+        PhysicsArg::Dyn => Physics::Dyn,
+    };
+    let report = bench::run(args.drones, args.seconds, physics);
     if global.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -1,14 +1,17 @@
 //! The leader's artificial potential field and the obstacle guard every
 //! reference passes through. The APF is the paper's: a unit attractive
-//! vector × k_att toward the goal and a repulsion
-//! k_rep·(1/D − 1/d₀)·(1/D)² away from each obstacle with D < d₀, here with D
-//! measured from the obstacle's radius + a drone margin (so a big person is
-//! avoided by their body, not their centre) and shrunk by a moving
-//! obstacle's approach. Added here: a tangential (circulation) term around
-//! obstacles that block the way, a stall detector that flips the circulation
-//! and wall-follows for a while, a repulsion fade near the goal, and the
-//! speed profile (cruise cap, braking to the goal). Owns the planner's
-//! memory (circulation sides, stall window); never touches followers.
+//! vector × k_att and a repulsion k_rep·(1/D − 1/d₀)·(1/D)² away from each
+//! obstacle with D < d₀, here with D measured from the obstacle's radius + a
+//! drone margin (so a big person is avoided by their body, not their centre)
+//! and shrunk by a moving obstacle's approach. Added here, each to remove a
+//! failure of the plain APF: the repulsion weighted by how much its obstacle
+//! blocks the way (narrow passages), a tangential circulation around
+//! blocking obstacles and a GNRON form near the goal (local minima, goals
+//! beside obstacles), the attraction aimed at a wavefront planner's carrot
+//! when the goal is out of sight (pockets), a stall detector that flips the
+//! circulation and wall-follows, and the speed profile (cruise cap, braking
+//! to the goal). Owns the planner's memory (circulation sides, stall window,
+//! wavefront grids); never touches followers.
 
 use super::config::ControlConfig;
 use super::nav::{Blocker, NavGrid};
@@ -127,6 +130,10 @@ const REPLAN_GOAL_MOVE_M: f64 = 0.05;
 /// settles for a tight one (`TIGHT`) when there is none or it is a long detour.
 const PLAN_SLACK_WIDE_M: f64 = 0.2;
 const PLAN_SLACK_TIGHT_M: f64 = 0.05;
+/// A moving obstacle blocks the planner's grid along its next `SWEEP_S`
+/// seconds of motion, sampled in `SWEEP_STEPS` discs.
+const SWEEP_S: f64 = 2.0;
+const SWEEP_STEPS: usize = 4;
 /// The roomy way is taken unless it is longer than this × the tight way + `DETOUR_M`.
 const DETOUR_FACTOR: f64 = 1.3;
 const DETOUR_M: f64 = 0.5;
@@ -182,15 +189,18 @@ impl LeaderPlanner {
         }
         let e = inp.goal_m - inp.pos_m;
         let dist = e.norm();
-        self.watch_progress(cfg, inp.t_s, dist);
+        self.replan(cfg, inp);
+        // Progress is measured along the planned way when there is one (a
+        // detour is not a stall).
+        let to_go = self.nav_tight.cost_m(inp.pos_m).unwrap_or(dist);
+        self.watch_progress(cfg, inp.t_s, to_go);
         if dist < 1e-9 {
             return inp.goal_vel_mps;
         }
         // Attraction: the unit vector to the goal, or to the wavefront
         // planner's carrot when the goal is out of sight.
-        self.replan(cfg, inp);
-        let to_goal = self
-            .carrot(inp.pos_m, inp.goal_m)
+        let carrot = self.carrot(inp.pos_m, inp.goal_m);
+        let to_goal = carrot
             .and_then(|c| (c - inp.pos_m).try_normalize(1e-9))
             .unwrap_or(e / dist);
         let escaping = self.escaping(inp.t_s);
@@ -216,19 +226,29 @@ impl LeaderPlanner {
             let dc = d.max(D_MIN_M);
             let excess = 1.0 / dc - 1.0 / cfg.d0_m;
             let mag = cfg.k_rep * excess / (dc * dc);
-            push += n * (mag * u * u);
+            // The paper's repulsion, weighted by how much the obstacle stands
+            // in the way of the attraction (1 head-on, 0 beside or behind):
+            // an obstacle beside the way does not shove the leader off it, so
+            // narrow passages stay passable; the guard keeps it off the
+            // keep-out circle whatever the weight.
+            let blocking = (-n.dot(&to_goal)).max(0.0);
+            push += n * (mag * u * u * blocking);
             if u < 1.0 {
                 push += to_goal * (cfg.k_rep * excess * excess * u / cfg.goal_fade_m);
             }
             let t = perp(n);
             if self.sides[j] == 0.0 {
                 let s = t.dot(&to_goal) + 0.5 * t.dot(&inp.vel_mps);
-                self.sides[j] = if s.abs() < 1e-3 { self.tie_side } else { s.signum() };
+                self.sides[j] = if s.abs() < 1e-3 {
+                    self.tie_side
+                } else {
+                    s.signum()
+                };
             }
             // Circulate only as much as the obstacle stands in the way; when
             // escaping, follow the obstacle's wall regardless.
-            let blocking = if escaping { 1.0 } else { (-n.dot(&to_goal)).max(0.0) };
-            push += t * (self.sides[j] * mag * tan_w * blocking * u * u);
+            let circulate = if escaping { 1.0 } else { blocking };
+            push += t * (self.sides[j] * mag * tan_w * circulate * u * u);
         }
         let f = to_goal * (cfg.k_att * att_w) + push;
         let Some(dir) = f.try_normalize(1e-12) else {
@@ -251,10 +271,27 @@ impl LeaderPlanner {
             (PLAN_SLACK_TIGHT_M, &mut self.nav_tight),
         ] {
             self.blockers.clear();
-            self.blockers.extend(inp.obstacles.iter().map(|o| Blocker {
-                centre_m: o.pos_m,
-                radius_m: o.radius_m + cfg.margin_m(o.kind) + slack,
-            }));
+            for o in inp.obstacles {
+                let radius_m = o.radius_m + cfg.margin_m(o.kind) + slack;
+                self.blockers.push(Blocker {
+                    centre_m: o.pos_m,
+                    radius_m,
+                });
+                // A moving obstacle also blocks where it is about to be (so
+                // the leader passes behind it, not ahead), except where the
+                // leader already is.
+                if o.vel_mps.norm() > 0.02 {
+                    for k in 1..=SWEEP_STEPS {
+                        let c = o.pos_m + o.vel_mps * (SWEEP_S * k as f64 / SWEEP_STEPS as f64);
+                        if (c - inp.pos_m).norm() > radius_m + 0.1 {
+                            self.blockers.push(Blocker {
+                                centre_m: c,
+                                radius_m,
+                            });
+                        }
+                    }
+                }
+            }
             nav.plan(inp.fence, &self.blockers, inp.goal_m);
         }
     }
@@ -305,7 +342,11 @@ mod tests {
     use super::*;
 
     fn fence() -> Fence {
-        let arena = crate::scene::Arena { min: [-3.0, -3.0], max: [3.0, 3.0], ceiling: 2.5 };
+        let arena = crate::scene::Arena {
+            min: [-3.0, -3.0],
+            max: [3.0, 3.0],
+            ceiling: 2.5,
+        };
         Fence::new(&arena, 0.05, 0.3, 1.0)
     }
 
@@ -318,7 +359,11 @@ mod tests {
         }
     }
 
-    fn input<'a>(p: Vector2<f64>, obstacles: &'a [ObstacleView], fence: &'a Fence) -> LeaderInput<'a> {
+    fn input<'a>(
+        p: Vector2<f64>,
+        obstacles: &'a [ObstacleView],
+        fence: &'a Fence,
+    ) -> LeaderInput<'a> {
         LeaderInput {
             fence,
             t_s: 0.0,
@@ -350,7 +395,10 @@ mod tests {
         // Inside d0 of the keep-out circle, exactly on the line to the goal.
         let f = fence();
         let v = pl.desired_velocity(&cfg, &input(Vector2::new(-0.5, 0.0), &obs, &f));
-        assert!(v.y.abs() > 0.3, "a sideways component gets around it: {v:?}");
+        assert!(
+            v.y.abs() > 0.3,
+            "a sideways component gets around it: {v:?}"
+        );
     }
 
     #[test]
@@ -376,6 +424,9 @@ mod tests {
         h.radius_m = 0.25;
         assert_eq!(soft_speed_cap(&cfg, Vector2::new(0.5, 0.0), 1.0, [&h]), 0.5);
         assert_eq!(soft_speed_cap(&cfg, Vector2::new(2.0, 0.0), 1.0, [&h]), 1.0);
-        assert_eq!(soft_speed_cap(&cfg, Vector2::new(0.5, 0.0), 1.0, [&stand(0.0, 0.0)]), 1.0);
+        assert_eq!(
+            soft_speed_cap(&cfg, Vector2::new(0.5, 0.0), 1.0, [&stand(0.0, 0.0)]),
+            1.0
+        );
     }
 }

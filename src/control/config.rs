@@ -152,10 +152,10 @@ impl Default for ControlConfig {
             },
             max_stretch_m: 0.8,
             end_stop_rad_s: 2.0,
-            stretch_free_m: 0.05,
-            stretch_stop_m: 0.4,
+            stretch_free_m: 0.1,
+            stretch_stop_m: 0.5,
             min_leader_speed_frac: 0.25,
-            rejoin_m: 0.1,
+            rejoin_m: 0.3,
             drone_sep_m: 0.3,
             min_drone_gap_m: 0.2,
             k_sep_per_s: 3.0,
@@ -244,35 +244,70 @@ impl ControlConfig {
         ];
         for (field, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err(ConfigError { field, value, why: "must be finite and > 0" });
+                return Err(ConfigError {
+                    field,
+                    value,
+                    why: "must be finite and > 0",
+                });
             }
         }
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
-                return Err(ConfigError { field, value, why: "must be finite and ≥ 0" });
+                return Err(ConfigError {
+                    field,
+                    value,
+                    why: "must be finite and ≥ 0",
+                });
             }
         }
         let bad = |field, value, why| Err(ConfigError { field, value, why });
         if self.soft_slow_outer_m <= self.soft_slow_inner_m {
-            return bad("soft_slow_outer_m", self.soft_slow_outer_m, "must exceed soft_slow_inner_m");
+            return bad(
+                "soft_slow_outer_m",
+                self.soft_slow_outer_m,
+                "must exceed soft_slow_inner_m",
+            );
         }
         if self.stretch_stop_m <= self.stretch_free_m {
-            return bad("stretch_stop_m", self.stretch_stop_m, "must exceed stretch_free_m");
+            return bad(
+                "stretch_stop_m",
+                self.stretch_stop_m,
+                "must exceed stretch_free_m",
+            );
         }
         if self.min_leader_speed_frac > 1.0 {
-            return bad("min_leader_speed_frac", self.min_leader_speed_frac, "must be ≤ 1");
+            return bad(
+                "min_leader_speed_frac",
+                self.min_leader_speed_frac,
+                "must be ≤ 1",
+            );
         }
         for (field, c, m) in [
-            ("clearance_hard_m", self.clearance_hard_m, self.margin_hard_m),
-            ("clearance_soft_m", self.clearance_soft_m, self.margin_soft_m),
+            (
+                "clearance_hard_m",
+                self.clearance_hard_m,
+                self.margin_hard_m,
+            ),
+            (
+                "clearance_soft_m",
+                self.clearance_soft_m,
+                self.margin_soft_m,
+            ),
         ] {
             if c > m {
                 return bad(field, c, "must not exceed the APF margin of its kind");
             }
         }
-        for (name, l) in [("soft_link", self.soft_link.link), ("hard_link", self.hard_link.link)] {
+        for (name, l) in [
+            ("soft_link", self.soft_link.link),
+            ("hard_link", self.hard_link.link),
+        ] {
             if let Err(e) = l.validate() {
-                return Err(ConfigError { field: name, value: e.value, why: "link mass, stiffness and damping must be > 0" });
+                return Err(ConfigError {
+                    field: name,
+                    value: e.value,
+                    why: "link mass, stiffness and damping must be > 0",
+                });
             }
         }
         Ok(())
@@ -293,9 +328,15 @@ mod tests {
 
     #[test]
     fn rejects_inconsistent_settings() {
-        let c = ControlConfig { clearance_soft_m: 0.5, ..Default::default() };
+        let c = ControlConfig {
+            clearance_soft_m: 0.5,
+            ..Default::default()
+        };
         assert_eq!(c.validate().unwrap_err().field, "clearance_soft_m");
-        let c = ControlConfig { control_hz: f64::NAN, ..Default::default() };
+        let c = ControlConfig {
+            control_hz: f64::NAN,
+            ..Default::default()
+        };
         assert_eq!(c.validate().unwrap_err().field, "control_hz");
     }
 }

@@ -96,7 +96,10 @@ impl LinkState {
     }
 
     pub fn is_finite(&self) -> bool {
-        self.x_m.iter().chain(self.v_mps.iter()).all(|v| v.is_finite())
+        self.x_m
+            .iter()
+            .chain(self.v_mps.iter())
+            .all(|v| v.is_finite())
     }
 }
 
@@ -130,7 +133,12 @@ impl LinkModel {
         let e = aug.exp();
         let phi = [[e[(0, 0)], e[(0, 1)]], [e[(1, 0)], e[(1, 1)]]];
         let gamma = [e[(0, 2)], e[(1, 2)]];
-        if !phi.iter().flatten().chain(gamma.iter()).all(|v| v.is_finite()) {
+        if !phi
+            .iter()
+            .flatten()
+            .chain(gamma.iter())
+            .all(|v| v.is_finite())
+        {
             return Err(LinkError {
                 field: "dt",
                 value: dt_s,
@@ -188,13 +196,28 @@ mod tests {
     #[test]
     fn one_step_is_the_exact_solution() {
         for p in [
-            LinkParams { mass: 1.2, stiffness: 8.5, damping: 4.0 },
-            LinkParams { mass: 5.0, stiffness: 0.5, damping: 1.5 },
-            LinkParams { mass: 1.0, stiffness: 1.0, damping: 2.0 }, // critical
+            LinkParams {
+                mass: 1.2,
+                stiffness: 8.5,
+                damping: 4.0,
+            },
+            LinkParams {
+                mass: 5.0,
+                stiffness: 0.5,
+                damping: 1.5,
+            },
+            LinkParams {
+                mass: 1.0,
+                stiffness: 1.0,
+                damping: 2.0,
+            }, // critical
         ] {
             for dt in [1.0 / 24.0, 1.0 / 48.0, 0.7] {
                 let model = LinkModel::new(p, dt).unwrap();
-                let s0 = LinkState { x_m: Vector2::new(0.3, -0.1), v_mps: Vector2::new(-0.2, 0.5) };
+                let s0 = LinkState {
+                    x_m: Vector2::new(0.3, -0.1),
+                    v_mps: Vector2::new(-0.2, 0.5),
+                };
                 let f = Vector2::new(0.4, -0.25);
                 let mut s = s0;
                 model.step(&mut s, f);
@@ -207,17 +230,32 @@ mod tests {
 
     #[test]
     fn rejects_invalid_parameters() {
-        let bad = LinkParams { mass: 0.0, stiffness: 1.0, damping: 1.0 };
+        let bad = LinkParams {
+            mass: 0.0,
+            stiffness: 1.0,
+            damping: 1.0,
+        };
         assert_eq!(LinkModel::new(bad, 0.02).unwrap_err().field, "mass");
-        let ok = LinkParams { mass: 1.0, stiffness: 1.0, damping: f64::NAN };
+        let ok = LinkParams {
+            mass: 1.0,
+            stiffness: 1.0,
+            damping: f64::NAN,
+        };
         assert_eq!(LinkModel::new(ok, 0.02).unwrap_err().field, "damping");
-        let ok = LinkParams { mass: 1.0, stiffness: 1.0, damping: 1.0 };
+        let ok = LinkParams {
+            mass: 1.0,
+            stiffness: 1.0,
+            damping: 1.0,
+        };
         assert_eq!(LinkModel::new(ok, 0.0).unwrap_err().field, "dt");
     }
 
     #[test]
     fn saturation_bounds_and_removes_outward_rate() {
-        let mut s = LinkState { x_m: Vector2::new(3.0, 4.0), v_mps: Vector2::new(0.6, 0.8) };
+        let mut s = LinkState {
+            x_m: Vector2::new(3.0, 4.0),
+            v_mps: Vector2::new(0.6, 0.8),
+        };
         s.saturate(1.0);
         assert!((s.x_m.norm() - 1.0).abs() < 1e-12);
         assert!(s.v_mps.norm() < 1e-12);
@@ -226,18 +264,24 @@ mod tests {
     /// A (mass, stiffness, damping, force) point anywhere in the Table 1 box of
     /// either kind.
     fn table1_point() -> impl Strategy<Value = (LinkParams, f64)> {
-        (any::<bool>(), 0.0f64..=1.0, 0.0f64..=1.0, 0.0f64..=1.0, 0.0f64..=1.0).prop_map(
-            |(hard, a, b, c, e)| {
+        (
+            any::<bool>(),
+            0.0f64..=1.0,
+            0.0f64..=1.0,
+            0.0f64..=1.0,
+            0.0f64..=1.0,
+        )
+            .prop_map(|(hard, a, b, c, e)| {
                 let r = if hard { HARD_RANGES } else { SOFT_RANGES };
-                let at = |range: crate::params::Range, u: f64| range.min + u * (range.max - range.min);
+                let at =
+                    |range: crate::params::Range, u: f64| range.min + u * (range.max - range.min);
                 let p = LinkParams {
                     mass: at(r.mass, a),
                     stiffness: at(r.stiffness, b),
                     damping: at(r.damping, c),
                 };
                 (p, at(r.force, e))
-            },
-        )
+            })
     }
 
     proptest! {

@@ -8,7 +8,7 @@
 //! ```text
 //! let mut ctl = SwarmController::new(params, followers, ControlConfig::default(),
 //!                                    leader_start_m, altitude_m)?;
-//! // place follower k at leader_start_m + ctl.slot_offsets()[k] before take-off
+//! let starts = ctl.start_positions(&scene.arena);  // [leader, followers…], fenced
 //! loop at cfg.control_hz:
 //!     obstacle_views(&scene, t_s, &mut obstacles);   // obstacles + gate posts at t
 //!     ctl.tick(&TickInput { t_s, dt_s, leader, followers: &f, goal_m: scene.goal_at(t_s),
@@ -18,20 +18,26 @@
 //! `out.targets_m[i]` is a smooth *reference*, integrated from the previous
 //! reference (never a jump off the measured position); a real Crazyflie's
 //! position setpoint has no velocity feed-forward, so the onboard PID tracks
-//! this point directly. `out.ref_vel_mps` is the reference's velocity.
+//! this point directly. `out.ref_vel_mps` is the reference's velocity. The
+//! gate's posts are only obstacles here: to make the swarm pass *between*
+//! them, a mission sends a point beyond the gate as an intermediate goal.
 //!
 //! # The laws (one tick)
-//! 1. **Leader** (`apf`): the paper's APF — unit attraction × 1.5 toward the
-//!    goal, repulsion 1.5·Σ(1/D − 1/d₀)/D² for obstacles (gate posts
-//!    included) with D measured from the obstacle's radius + a drone margin
-//!    and shrunk by a moving obstacle's approach, d₀ = 0.45 m — plus a
-//!    tangential term around obstacles that block the way and a stall
-//!    detector that flips it and wall-follows. Speed: cruise cap × the
-//!    link-stretch factor (below), slower near soft obstacles, braking to
-//!    the goal (≤ √(2·a·dist), ≤ gain·dist); acceleration limited. When
-//!    the goal is out of sight, the unit attraction points instead at the
-//!    carrot of a wavefront planner (`nav`) over the inflated obstacles, so
-//!    pockets between obstacles, posts and walls are not local minima.
+//! 1. **Leader** (`apf`): the paper's APF — unit attraction × 1.5, repulsion
+//!    1.5·(1/D − 1/d₀)/D² for obstacles (gate posts included) within
+//!    d₀ = 0.45 m, D measured from the obstacle's radius + a drone margin
+//!    (0.15 m hard, 0.40 m soft) and shrunk by a moving obstacle's approach.
+//!    Each repulsion is weighted by how much its obstacle blocks the way
+//!    (1 head-on, 0 beside), so passages stay passable; a tangential term
+//!    circulates around blocking obstacles; near the goal the repulsion
+//!    takes the GNRON form so an obstacle beside the goal cannot hold the
+//!    leader off it. The attraction points at the goal when it is in sight,
+//!    else at the carrot of a wavefront planner (`nav`) over the inflated
+//!    obstacles (moving ones swept 2 s ahead), so pockets are not local
+//!    minima; a stall detector flips the circulation and wall-follows as a
+//!    last resort. Speed: cruise cap (1 m/s) × the waiting factor (3),
+//!    0.5 m/s near people, braking to the goal (≤ √(1.2·a·dist),
+//!    ≤ 1.5·dist); acceleration ≤ 2.5 m/s².
 //! 2. **Followers** (`impedance`, `formation`): slot oᵢ on a circle of radius
 //!    c (the retrieved separation) at 90° + 2πi/N. The follower's reference
 //!    is a virtual mass tied to its slot sᵢ = leader + oᵢ:
@@ -41,31 +47,35 @@
 //!    force of the slot's accelerating frame. Integrated exactly (matrix
 //!    exponential, stable for every m, k, d > 0 at any rate). Stiff, light
 //!    links follow the leader's accelerations with overshoot; heavy, soft
-//!    links lag and smooth. Beyond `max_stretch_m` a stiff, damped end
-//!    stop pulls the link back (smoothly: a reference never jumps).
-//!    Whatever the guard and the safety stage change is written back into
-//!    Δx, so a blocked follower stretches its link and rejoins with the
-//!    link's own dynamics (slowly when soft, snappily when stiff).
-//! 3. **The leader waits**: its speed falls linearly from cruise at
-//!    `stretch_free_m` of the largest |Δx| to `min_leader_speed_frac` of it
-//!    at `stretch_stop_m`. Soft links (large F/k) stretch more, so a soft
-//!    swarm flies slower: the hard/soft speed difference comes from the
-//!    parameters through the link dynamics. Independently, every drone is
-//!    capped at `soft_speed_mps` near soft obstacles (the obstacle kinds
-//!    nearby, not the parameters).
+//!    links lag and smooth. Beyond `max_stretch_m` a damped end stop pulls
+//!    the link back (smoothly: a reference never jumps). A follower may
+//!    outrun its leader by at most √(k/m)·`rejoin_m`. Whatever the speed
+//!    cap, the guard and the safety stage change is written back into Δx
+//!    (an inelastic stop), so a blocked follower stretches its link and
+//!    rejoins with the link's own dynamics.
+//! 3. **The leader waits** for its links: its speed cap falls linearly from
+//!    full at `stretch_free_m` of stretch to `min_leader_speed_frac` of it
+//!    at `stretch_stop_m`, the stretch being the larger of the links'
+//!    actual |Δx| and the trail F·|v|/k its planned speed will cause. Soft
+//!    links (large F/k, slow) stretch more, so a soft swarm flies slower:
+//!    the hard/soft speed difference comes from the parameters through the
+//!    link dynamics. Separately, every drone is capped at `soft_speed_mps`
+//!    near soft obstacles (the obstacle kinds nearby, not the parameters).
 //! 4. **Obstacle links** (`obstacle_link`): within r_imp = 0.65 m of an
 //!    obstacle's surface a follower's target is pushed away by up to
 //!    gain·k_impF·r_imp (0.29 m for soft, half for hard) through a second
 //!    ODE per kind (soft: heavy and slow; hard: light and quick).
 //! 5. **Separation**: references repel within `drone_sep_m` (found with
-//!    `grid`, so a tick is O(N)).
+//!    `grid`, so a tick is O(N)); the leader has right of way.
 //! 6. **Guard**: a velocity filter removes, progressively within d₀, the part
 //!    of each reference's velocity (relative to a moving obstacle) that heads
-//!    into an obstacle's keep-out circle, turning it tangential.
-//! 7. **Safety, always last** (`safety`): speed limit on the step, projection
-//!    out of every obstacle's radius + clearance (+ its approach), geofence
-//!    (arena − margin, ceiling − margin), a leash to the measured drone, and
-//!    no NaN: a non-finite result holds the last good target.
+//!    into an obstacle's keep-out circle, turning it tangential at the same
+//!    speed.
+//! 7. **Safety, always last** (`safety`): a leash to the measured drone,
+//!    speed limit on the step, projection out of every obstacle's radius +
+//!    clearance (0.10 m hard, 0.34 m soft, + its approach × 0.25 s) and of
+//!    the other references' gap discs, geofence (arena − margin, ceiling −
+//!    margin), and no NaN: a non-finite result holds the last good target.
 
 pub mod apf;
 pub mod config;
@@ -149,7 +159,10 @@ pub enum ControlError {
 pub fn obstacle_views(scene: &Scene, t_s: f64, out: &mut Vec<ObstacleView>) {
     out.clear();
     for (i, o) in scene.obstacles.iter().enumerate() {
-        let vel = o.path.as_deref().map_or(Vector2::zeros(), |p| path_velocity(p, t_s));
+        let vel = o
+            .path
+            .as_deref()
+            .map_or(Vector2::zeros(), |p| path_velocity(p, t_s));
         out.push(ObstacleView {
             pos_m: scene.obstacle_at(i, t_s),
             vel_mps: vel,

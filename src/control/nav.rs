@@ -103,7 +103,11 @@ impl NavGrid {
                     if self.blocked[nb] {
                         continue;
                     }
-                    let step = if dx != 0 && dy != 0 { COST_DIAGONAL } else { COST_STRAIGHT };
+                    let step = if dx != 0 && dy != 0 {
+                        COST_DIAGONAL
+                    } else {
+                        COST_STRAIGHT
+                    };
                     let nd = d + step;
                     if nd < self.dist[nb] {
                         self.dist[nb] = nd;
@@ -241,7 +245,16 @@ mod tests {
     use crate::scene::Arena;
 
     fn fence() -> Fence {
-        Fence::new(&Arena { min: [-2.0, -2.0], max: [2.0, 2.0], ceiling: 2.5 }, 0.05, 0.3, 1.0)
+        Fence::new(
+            &Arena {
+                min: [-2.0, -2.0],
+                max: [2.0, 2.0],
+                ceiling: 2.5,
+            },
+            0.05,
+            0.3,
+            1.0,
+        )
     }
 
     #[test]
@@ -256,14 +269,20 @@ mod tests {
     fn a_wall_with_a_gap_is_routed_through_the_gap() {
         // A wall of discs across x = 0 from y = -2 to y = 1.2; the gap is above.
         let wall: Vec<Blocker> = (0..17)
-            .map(|i| Blocker { centre_m: Vector2::new(0.0, -2.0 + 0.2 * i as f64), radius_m: 0.15 })
+            .map(|i| Blocker {
+                centre_m: Vector2::new(0.0, -2.0 + 0.2 * i as f64),
+                radius_m: 0.15,
+            })
             .collect();
         let mut g = NavGrid::new();
         let goal = Vector2::new(1.5, -1.5);
         g.plan(&fence(), &wall, goal);
         let p = Vector2::new(-1.5, -1.5);
         let c = g.carrot(p, goal).unwrap();
-        assert!(c.y > 0.5, "heads for the gap above the wall, not at the goal: {c:?}");
+        assert!(
+            c.y > 0.5,
+            "heads for the gap above the wall, not at the goal: {c:?}"
+        );
         assert!(g.visible(p, c));
     }
 
@@ -272,7 +291,10 @@ mod tests {
         let ring: Vec<Blocker> = (0..24)
             .map(|i| {
                 let a = std::f64::consts::TAU * i as f64 / 24.0;
-                Blocker { centre_m: Vector2::new(a.cos(), a.sin()) * 0.6, radius_m: 0.15 }
+                Blocker {
+                    centre_m: Vector2::new(a.cos(), a.sin()) * 0.6,
+                    radius_m: 0.15,
+                }
             })
             .collect();
         let mut g = NavGrid::new();

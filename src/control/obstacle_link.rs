@@ -110,8 +110,10 @@ impl ObstacleLinks {
         };
         let soft = cap(demand.soft_m, self.max_deflection_m(ObstacleKind::Soft));
         let hard = cap(demand.hard_m, self.max_deflection_m(ObstacleKind::Hard));
-        self.soft.step(&mut d.soft, soft * self.soft.params().stiffness);
-        self.hard.step(&mut d.hard, hard * self.hard.params().stiffness);
+        self.soft
+            .step(&mut d.soft, soft * self.soft.params().stiffness);
+        self.hard
+            .step(&mut d.hard, hard * self.hard.params().stiffness);
         if !d.soft.is_finite() {
             d.soft = LinkState::default();
         }
@@ -126,7 +128,12 @@ mod tests {
     use super::*;
 
     fn view(kind: ObstacleKind, radius_m: f64) -> ObstacleView {
-        ObstacleView { pos_m: Vector2::zeros(), vel_mps: Vector2::zeros(), radius_m, kind }
+        ObstacleView {
+            pos_m: Vector2::zeros(),
+            vel_mps: Vector2::zeros(),
+            radius_m,
+            kind,
+        }
     }
 
     /// Settle against a fixed obstacle; return (final deflection, time to 90 %).
@@ -153,7 +160,10 @@ mod tests {
     fn soft_deflection_is_larger_and_slower_than_hard() {
         let (soft, t_soft) = settle(ObstacleKind::Soft);
         let (hard, t_hard) = settle(ObstacleKind::Hard);
-        assert!((soft - 0.45 * 0.65).abs() < 1e-3, "soft settles at k_impF·r_imp: {soft}");
+        assert!(
+            (soft - 0.45 * 0.65).abs() < 1e-3,
+            "soft settles at k_impF·r_imp: {soft}"
+        );
         assert!(soft > 1.5 * hard, "soft {soft} vs hard {hard}");
         assert!(t_soft > 2.0 * t_hard, "soft {t_soft} s vs hard {t_hard} s");
     }

@@ -34,8 +34,16 @@ impl Fence {
             }
         }
         let top = arena.ceiling - ceiling_margin_m;
-        let z = if altitude_m.is_finite() { altitude_m.min(top) } else { top };
-        Fence { min_m: min, max_m: max, z_m: z.max(0.0) }
+        let z = if altitude_m.is_finite() {
+            altitude_m.min(top)
+        } else {
+            top
+        };
+        Fence {
+            min_m: min,
+            max_m: max,
+            z_m: z.max(0.0),
+        }
     }
 
     pub fn clamp(&self, p: Vector2<f64>) -> Vector2<f64> {
@@ -135,7 +143,11 @@ mod tests {
     use proptest::prelude::*;
 
     fn arena() -> Arena {
-        Arena { min: [-1.0, -1.0], max: [1.0, 1.0], ceiling: 2.0 }
+        Arena {
+            min: [-1.0, -1.0],
+            max: [1.0, 1.0],
+            ceiling: 2.0,
+        }
     }
 
     #[test]

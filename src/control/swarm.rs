@@ -108,13 +108,22 @@ impl SwarmController {
         let gap_m = cfg
             .min_drone_gap_m
             .min(0.8 * formation::min_spacing_m(followers, params.separation));
-        let leader = Ref { p: leader_start_m, v: Vector2::zeros() };
+        let leader = Ref {
+            p: leader_start_m,
+            v: Vector2::zeros(),
+        };
         Ok(SwarmController {
             cfg,
             params,
             altitude_m,
             leader_start_m,
-            followers: slots.iter().map(|o| Ref { p: leader_start_m + o, v: Vector2::zeros() }).collect(),
+            followers: slots
+                .iter()
+                .map(|o| Ref {
+                    p: leader_start_m + o,
+                    v: Vector2::zeros(),
+                })
+                .collect(),
             links: vec![LinkState::default(); followers],
             deflections: vec![Deflection::default(); followers],
             staged: Vec::with_capacity(followers),
@@ -148,7 +157,12 @@ impl SwarmController {
     /// leader's start and its slots, each clamped into the geofence of
     /// `arena` (a slot may fall outside a small arena).
     pub fn start_positions(&self, arena: &Arena) -> Vec<Vector2<f64>> {
-        let fence = Fence::new(arena, self.cfg.geofence_margin_m, self.cfg.ceiling_margin_m, self.altitude_m);
+        let fence = Fence::new(
+            arena,
+            self.cfg.geofence_margin_m,
+            self.cfg.ceiling_margin_m,
+            self.altitude_m,
+        );
         std::iter::once(self.leader_start_m)
             .chain(self.slots.iter().map(|o| self.leader_start_m + o))
             .map(|p| fence.clamp(p))
@@ -178,7 +192,8 @@ impl SwarmController {
             self.altitude_m,
         );
         let dt = inp.dt_s;
-        if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) || !inp.t_s.is_finite() {
+        let usable = dt.is_finite() && dt > 0.0 && dt <= 1.0 && inp.t_s.is_finite();
+        if !usable {
             self.write(out, &fence, inp.t_s, false);
             return;
         }
@@ -192,7 +207,8 @@ impl SwarmController {
         self.drone_pts.clear();
         self.drone_pts.push(self.leader.p);
         self.drone_pts.extend(self.followers.iter().map(|r| r.p));
-        self.drone_grid.rebuild(&self.drone_pts, self.sep_m.max(2.0 * self.gap_m));
+        self.drone_grid
+            .rebuild(&self.drone_pts, self.sep_m.max(2.0 * self.gap_m));
 
         let leader_prev = self.leader;
         let a_leader = self.step_leader(inp, &fence, goal, dt);
@@ -222,13 +238,26 @@ impl SwarmController {
     /// First tick: references start where the drones are (when measured).
     fn start(&mut self, inp: &TickInput) {
         self.started = true;
-        self.leader = Ref { p: xy(&inp.leader.pos_m).unwrap_or(self.leader_start_m), v: Vector2::zeros() };
+        self.leader = Ref {
+            p: xy(&inp.leader.pos_m).unwrap_or(self.leader_start_m),
+            v: Vector2::zeros(),
+        };
         self.leader_plan_v = Vector2::zeros();
         for (i, r) in self.followers.iter_mut().enumerate() {
             let slot = self.leader.p + self.slots[i];
-            let p = inp.followers.get(i).and_then(|s| xy(&s.pos_m)).unwrap_or(slot);
-            *r = Ref { p, v: Vector2::zeros() };
-            self.links[i] = LinkState { x_m: p - slot, v_mps: Vector2::zeros() };
+            let p = inp
+                .followers
+                .get(i)
+                .and_then(|s| xy(&s.pos_m))
+                .unwrap_or(slot);
+            *r = Ref {
+                p,
+                v: Vector2::zeros(),
+            };
+            self.links[i] = LinkState {
+                x_m: p - slot,
+                v_mps: Vector2::zeros(),
+            };
             self.links[i].saturate(self.cfg.max_stretch_m);
         }
     }
@@ -259,9 +288,9 @@ impl SwarmController {
         } else {
             self.prev_goal_m.unwrap_or(self.leader.p)
         };
-        let v = self
-            .prev_goal_m
-            .map_or(Vector2::zeros(), |p| cap_norm((g - p) / dt, self.cfg.max_speed_mps));
+        let v = self.prev_goal_m.map_or(Vector2::zeros(), |p| {
+            cap_norm((g - p) / dt, self.cfg.max_speed_mps)
+        });
         self.prev_goal_m = Some(g);
         (g, v)
     }
@@ -270,7 +299,10 @@ impl SwarmController {
     fn index_obstacles(&mut self, obstacles: &[ObstacleView]) {
         self.obstacle_pts.clear();
         self.obstacle_pts.extend(obstacles.iter().map(|o| o.pos_m));
-        let reach = obstacles.iter().map(|o| self.reach_m(o)).fold(0.0, f64::max);
+        let reach = obstacles
+            .iter()
+            .map(|o| self.reach_m(o))
+            .fold(0.0, f64::max);
         self.near_reach_m = reach;
         self.obstacle_grid.rebuild(&self.obstacle_pts, reach);
     }
@@ -285,7 +317,15 @@ impl SwarmController {
     /// Gather the obstacles that can affect a drone at `p` into `self.near`
     /// and their keep-out discs into `self.discs`.
     fn gather(&mut self, obstacles: &[ObstacleView], p: Vector2<f64>) {
-        let Self { obstacle_grid, obstacle_pts, near, discs, cfg, near_reach_m, .. } = self;
+        let Self {
+            obstacle_grid,
+            obstacle_pts,
+            near,
+            discs,
+            cfg,
+            near_reach_m,
+            ..
+        } = self;
         near.clear();
         discs.clear();
         let reach = *near_reach_m;
@@ -310,7 +350,11 @@ impl SwarmController {
         let cfg = self.cfg;
         let prev = self.leader;
         let trail = self.params.force / self.params.stiffness * self.leader_plan_v.norm();
-        let stretch = self.links.iter().map(|l| l.x_m.norm()).fold(trail, f64::max);
+        let stretch = self
+            .links
+            .iter()
+            .map(|l| l.x_m.norm())
+            .fold(trail, f64::max);
         let wait = 1.0
             - (1.0 - cfg.min_leader_speed_frac)
                 * ((stretch - cfg.stretch_free_m) / (cfg.stretch_stop_m - cfg.stretch_free_m))
@@ -343,7 +387,14 @@ impl SwarmController {
             self.discs.push(keep_out(&cfg, o, prev.p));
         }
         self.push_drone_discs(0, prev.p);
-        let p = safety::safe_target(prev.p, prev.p + v * dt, dt, cfg.safety_speed_mps, &self.discs, fence);
+        let p = safety::safe_target(
+            prev.p,
+            prev.p + v * dt,
+            dt,
+            cfg.safety_speed_mps,
+            &self.discs,
+            fence,
+        );
         let v_new = (p - prev.p) / dt;
         self.leader = Ref { p, v: v_new };
         // The links feel the planned (smooth, bounded) acceleration.
@@ -393,7 +444,14 @@ impl SwarmController {
         v = prev.v + cap_norm(v - prev.v, 1.5 * cfg.max_accel_mps2 * dt);
         v = apf::guard_velocity(&cfg, prev.p, v, &self.near);
         v = cap_norm(fence.guard_velocity(prev.p, v), cfg.safety_speed_mps);
-        let p = safety::safe_target(prev.p, prev.p + v * dt, dt, cfg.safety_speed_mps, &self.discs, fence);
+        let p = safety::safe_target(
+            prev.p,
+            prev.p + v * dt,
+            dt,
+            cfg.safety_speed_mps,
+            &self.discs,
+            fence,
+        );
 
         // What the constraints changed goes back into the link: the offset
         // takes the new position, and the velocity into the constraint is
@@ -409,44 +467,72 @@ impl SwarmController {
                 link.v_mps -= n * into;
             }
         }
-        Ref { p, v: (p - prev.p) / dt }
+        Ref {
+            p,
+            v: (p - prev.p) / dt,
+        }
     }
 
-    /// Keep-out discs around the other references near `p` (previous
-    /// positions), so the safety stage never lets two targets meet.
+    /// Keep-out discs around the other references near `p`, so the safety
+    /// stage never lets two targets meet. Followers keep `gap_m` from each
+    /// other (previous positions) and from the leader (its new position:
+    /// followers yield); the leader keeps only `LEADER_GAP_FRAC` of it, so
+    /// its own followers cannot wall it in.
     fn push_drone_discs(&mut self, me: usize, p: Vector2<f64>) {
-        let r = self.gap_m;
-        let Self { drone_grid, drone_pts, discs, .. } = self;
-        drone_grid.for_each_within(drone_pts, p, 2.0 * r, |j, _| {
-            if j != me {
-                discs.push(Disc { centre_m: drone_pts[j], radius_m: r });
+        let gap = self.gap_m;
+        let r = if me == 0 { LEADER_GAP_FRAC * gap } else { gap };
+        let leader = self.leader.p;
+        let Self {
+            drone_grid,
+            drone_pts,
+            discs,
+            ..
+        } = self;
+        drone_grid.for_each_within(drone_pts, p, 2.0 * gap, |j, _| {
+            if j != me && j != 0 {
+                discs.push(Disc {
+                    centre_m: drone_pts[j],
+                    radius_m: r,
+                });
             }
         });
+        if me != 0 {
+            discs.push(Disc {
+                centre_m: leader,
+                radius_m: r,
+            });
+        }
     }
 
     /// Repulsion of reference `me` (0 = leader) from the others within the
-    /// separation distance (previous positions, so the order of updates does
-    /// not matter).
+    /// separation distance: followers' previous positions (so the order of
+    /// updates does not matter) and, for a follower, the leader's new one.
     fn separation_push(&self, me: usize, p: Vector2<f64>) -> Vector2<f64> {
         let mut push = Vector2::zeros();
         let sep = self.sep_m;
         if sep <= 0.0 {
             return push;
         }
-        self.drone_grid.for_each_within(&self.drone_pts, p, sep, |j, d| {
-            if j == me {
+        let mut add = |q: Vector2<f64>, j: usize| {
+            let d = (p - q).norm();
+            if d >= sep {
                 return;
             }
-            let away = match (p - self.drone_pts[j]).try_normalize(1e-12) {
-                Some(n) => n,
+            let away = (p - q).try_normalize(1e-12).unwrap_or_else(|| {
                 // Coincident: split deterministically by index.
-                None => {
-                    let a = (me as f64 - j as f64).signum();
-                    Vector2::new(a, 0.0)
-                }
-            };
+                Vector2::new((me as f64 - j as f64).signum(), 0.0)
+            });
             push += away * (self.cfg.k_sep_per_s * (sep - d));
-        });
+        };
+        self.drone_grid
+            .for_each_within(&self.drone_pts, p, sep, |j, _| {
+                if j != me && j != 0 {
+                    add(self.drone_pts[j], j);
+                }
+            });
+        if me != 0 {
+            add(self.leader.p, 0);
+        }
         push
     }
 
@@ -467,7 +553,8 @@ impl SwarmController {
         for (r, ld) in all {
             out.targets_m.push(Vector3::new(r.p.x, r.p.y, z));
             out.ref_vel_mps.push(Vector3::new(r.v.x, r.v.y, 0.0));
-            let (defl, stretch) = ld.map_or((0.0, 0.0), |(l, d)| (d.offset_m().norm(), l.x_m.norm()));
+            let (defl, stretch) =
+                ld.map_or((0.0, 0.0), |(l, d)| (d.offset_m().norm(), l.x_m.norm()));
             out.deflection_m.push(defl);
             out.stretch_m.push(stretch);
         }
@@ -475,6 +562,9 @@ impl SwarmController {
         out.fresh = fresh;
     }
 }
+
+/// The leader's keep-out from its followers, as a fraction of `gap_m`.
+const LEADER_GAP_FRAC: f64 = 0.6;
 
 /// The end stop's force on a link stretched beyond `max_m`: a spring of
 /// natural frequency `w_rad_s` on the excess, critically damped while the
@@ -513,3 +603,7 @@ fn cap_norm(v: Vector2<f64>, max: f64) -> Vector2<f64> {
         v
     }
 }
+
+#[cfg(test)]
+#[path = "swarm_tests.rs"]
+mod tests;

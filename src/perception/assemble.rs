@@ -74,7 +74,8 @@ pub fn assemble(
     let mut points = Vec::new();
     let (mut humans, mut stands, mut gate_pts) = (Vec::new(), Vec::new(), Vec::new());
     let a = &setup.arena;
-    let inside = |p: [f64; 2]| p[0] >= a.min[0] && p[0] <= a.max[0] && p[1] >= a.min[1] && p[1] <= a.max[1];
+    let inside =
+        |p: [f64; 2]| p[0] >= a.min[0] && p[0] <= a.max[0] && p[1] >= a.min[1] && p[1] <= a.max[1];
     for ans in &answers {
         let parsed = parse_answer(&ans.answer);
         note_answer(ans, &parsed, setup, &mut warnings);
@@ -82,7 +83,9 @@ pub fn assemble(
             let mut pos = camera.to_arena(&geometry, p);
             let used_as = match pos {
                 None => "ignored: the camera map sends it nowhere".to_string(),
-                Some(q) if !inside(q) => format!("ignored: ({:.2}, {:.2}) m is off the arena", q[0], q[1]),
+                Some(q) if !inside(q) => {
+                    format!("ignored: ({:.2}, {:.2}) m is off the arena", q[0], q[1])
+                }
                 Some(q) => {
                     let q = round_into(q, a);
                     pos = Some(q);
@@ -98,17 +101,29 @@ pub fn assemble(
             if used_as.starts_with("ignored") {
                 warnings.push(format!("a {} point {used_as}", ans.class.label()));
             }
-            points.push(SeenPoint { class: ans.class, image: p, pos, used_as });
+            points.push(SeenPoint {
+                class: ans.class,
+                image: p,
+                pos,
+                used_as,
+            });
         }
     }
     let gate = gate_from_points(&gate_pts, setup, &mut points, &mut warnings);
     let mut obstacles = Vec::new();
     for (_, q) in humans {
-        obstacles.push(obstacle(ObstacleKind::Soft, ObjectClass::Human, q, setup.human_radius_m));
+        obstacles.push(obstacle(
+            ObstacleKind::Soft,
+            ObjectClass::Human,
+            q,
+            setup.human_radius_m,
+        ));
     }
     for (idx, q) in stands {
         let near_post = gate.as_ref().is_some_and(|g| {
-            g.posts.iter().any(|p| (Vector2::from(*p) - Vector2::from(q)).norm() < POST_MERGE_M)
+            g.posts
+                .iter()
+                .any(|p| (Vector2::from(*p) - Vector2::from(q)).norm() < POST_MERGE_M)
         });
         if near_post {
             if let Some(sp) = points.get_mut(idx) {
@@ -116,23 +131,36 @@ pub fn assemble(
             }
             continue;
         }
-        obstacles.push(obstacle(ObstacleKind::Hard, ObjectClass::Stand, q, setup.stand_radius_m));
+        obstacles.push(obstacle(
+            ObstacleKind::Hard,
+            ObjectClass::Stand,
+            q,
+            setup.stand_radius_m,
+        ));
     }
     let scene = Scene {
         version: 1,
         name: setup.name.clone(),
-        arena: Arena { min: a.min, max: a.max, ceiling: a.ceiling },
+        arena: Arena {
+            min: a.min,
+            max: a.max,
+            ceiling: a.ceiling,
+        },
         altitude: setup.altitude_m,
         start: setup.start,
         goal: setup.goal,
         goal_path: None,
         gate: gate.clone(),
-        swarm: Swarm { followers: setup.followers },
+        swarm: Swarm {
+            followers: setup.followers,
+        },
         obstacles: obstacles.clone(),
     };
-    scene
-        .validate()
-        .map_err(|(field, message)| PerceptionError::Args(format!("the perceived scene is invalid: {field}: {message}")))?;
+    scene.validate().map_err(|(field, message)| {
+        PerceptionError::Args(format!(
+            "the perceived scene is invalid: {field}: {message}"
+        ))
+    })?;
     let features = describe::features(&scene);
     let description = describe::description(&features);
     Ok(Perception {
@@ -156,10 +184,21 @@ fn round_into(q: [f64; 2], a: &crate::scene::Arena) -> [f64; 2] {
 }
 
 fn obstacle(kind: ObstacleKind, class: ObjectClass, pos: [f64; 2], radius: f64) -> Obstacle {
-    Obstacle { kind, label: class.label().to_string(), pos, radius, path: None }
+    Obstacle {
+        kind,
+        label: class.label().to_string(),
+        pos,
+        radius,
+        path: None,
+    }
 }
 
-fn note_answer(ans: &ClassAnswer, parsed: &ParsedAnswer, setup: &SceneSetup, warnings: &mut Vec<String>) {
+fn note_answer(
+    ans: &ClassAnswer,
+    parsed: &ParsedAnswer,
+    setup: &SceneSetup,
+    warnings: &mut Vec<String>,
+) {
     let what = format!("the answer to {:?}", ans.prompt);
     if ans.finish_reason.as_deref() == Some("length") {
         warnings.push(format!(
@@ -168,18 +207,26 @@ fn note_answer(ans: &ClassAnswer, parsed: &ParsedAnswer, setup: &SceneSetup, war
             parsed.points.len()
         ));
     } else if parsed.unclosed_tag {
-        warnings.push(format!("{what} holds an unclosed point tag; using its complete points"));
+        warnings.push(format!(
+            "{what} holds an unclosed point tag; using its complete points"
+        ));
     }
     if let Some(n) = parsed.stated_count {
         if n as usize != parsed.points.len() {
-            warnings.push(format!("{what} says {n} but gives {} distinct point(s); using the points", parsed.points.len()));
+            warnings.push(format!(
+                "{what} says {n} but gives {} distinct point(s); using the points",
+                parsed.points.len()
+            ));
         }
     }
     if parsed.points.is_empty() && !parsed.said_none && !ans.answer.trim().is_empty() {
         warnings.push(format!("{what} holds no point: {:?}", short(&ans.answer)));
     }
     if parsed.dropped > 0 {
-        warnings.push(format!("{what}: {} value(s) out of range or unpaired were dropped", parsed.dropped));
+        warnings.push(format!(
+            "{what}: {} value(s) out of range or unpaired were dropped",
+            parsed.dropped
+        ));
     }
 }
 
@@ -215,7 +262,10 @@ fn gate_from_points(
         }
         _ => {
             if pts.len() > 2 {
-                warnings.push(format!("{} gate points; the two farthest apart are taken as its posts", pts.len()));
+                warnings.push(format!(
+                    "{} gate points; the two farthest apart are taken as its posts",
+                    pts.len()
+                ));
             }
             let mut best = (0, 1, -1.0);
             for (i, a) in pts.iter().enumerate() {
@@ -228,7 +278,14 @@ fn gate_from_points(
             }
             let (a, b) = (pts.get(best.0)?, pts.get(best.1)?);
             for (k, (idx, _)) in pts.iter().enumerate() {
-                mark(*idx, if k == best.0 || k == best.1 { "gate post" } else { "ignored: not a post" });
+                mark(
+                    *idx,
+                    if k == best.0 || k == best.1 {
+                        "gate post"
+                    } else {
+                        "ignored: not a post"
+                    },
+                );
             }
             [Vector2::from(a.1), Vector2::from(b.1)]
         }
@@ -241,10 +298,15 @@ fn gate_from_points(
     }
     let gap = (Vector2::from(clamped[0]) - Vector2::from(clamped[1])).norm();
     if gap <= 2.0 * setup.post_radius_m {
-        warnings.push(format!("the gate's posts are {gap:.2} m apart, too close to pass: no gate"));
+        warnings.push(format!(
+            "the gate's posts are {gap:.2} m apart, too close to pass: no gate"
+        ));
         return None;
     }
-    Some(Gate { posts: clamped, post_radius: setup.post_radius_m })
+    Some(Gate {
+        posts: clamped,
+        post_radius: setup.post_radius_m,
+    })
 }
 
 #[cfg(test)]
@@ -256,7 +318,12 @@ mod tests {
     fn geometry() -> FrameGeometry {
         FrameGeometry {
             original_px: [1000, 1000],
-            crop: Crop { x_px: 0, y_px: 0, width_px: 1000, height_px: 1000 },
+            crop: Crop {
+                x_px: 0,
+                y_px: 0,
+                width_px: 1000,
+                height_px: 1000,
+            },
             sent_px: [1000, 1000],
         }
     }
@@ -279,8 +346,14 @@ mod tests {
     #[test]
     fn humans_soft_stands_hard_mixed_and_mapped() {
         let p = run(&[
-            (ObjectClass::Human, r#"<point x="25" y="50" alt="h">h</point>"#),
-            (ObjectClass::Stand, r#"<point x="75" y="25" alt="s">s</point>"#),
+            (
+                ObjectClass::Human,
+                r#"<point x="25" y="50" alt="h">h</point>"#,
+            ),
+            (
+                ObjectClass::Stand,
+                r#"<point x="75" y="25" alt="s">s</point>"#,
+            ),
             (ObjectClass::Gate, "There are none."),
         ]);
         assert_eq!(p.obstacles.len(), 2);
@@ -290,24 +363,46 @@ mod tests {
         assert_eq!(p.obstacles[1].kind, ObstacleKind::Hard);
         assert_eq!(p.obstacles[1].pos, [0.5, 0.5]);
         assert_eq!(p.features.kind, Some(SceneKind::Mixed));
-        assert!(p.gate.is_none() && p.warnings.is_empty(), "{:?}", p.warnings);
+        assert!(
+            p.gate.is_none() && p.warnings.is_empty(),
+            "{:?}",
+            p.warnings
+        );
     }
 
     #[test]
     fn two_gate_points_are_posts_and_stands_on_them_merge() {
         let p = run(&[
-            (ObjectClass::Human, r#"<points x1="20" y1="50" x2="80" y2="50">h</points>"#),
-            (ObjectClass::Stand, r#"<points x1="50" y1="20" x2="50.5" y2="80.5" x3="10" y3="10">s</points>"#),
-            (ObjectClass::Gate, r#"<points x1="50" y1="20" x2="50" y2="80">g</points>"#),
+            (
+                ObjectClass::Human,
+                r#"<points x1="20" y1="50" x2="80" y2="50">h</points>"#,
+            ),
+            (
+                ObjectClass::Stand,
+                r#"<points x1="50" y1="20" x2="50.5" y2="80.5" x3="10" y3="10">s</points>"#,
+            ),
+            (
+                ObjectClass::Gate,
+                r#"<points x1="50" y1="20" x2="50" y2="80">g</points>"#,
+            ),
         ]);
         let g = p.gate.clone().unwrap();
         for (post, want) in g.posts.iter().zip([[0.0, 0.6], [0.0, -0.6]]) {
-            assert!((post[0] - want[0]).abs() < 1e-12 && (post[1] - want[1]).abs() < 1e-12, "{post:?}");
+            assert!(
+                (post[0] - want[0]).abs() < 1e-12 && (post[1] - want[1]).abs() < 1e-12,
+                "{post:?}"
+            );
         }
         // Two stands were the posts; one stand and two humans remain.
         assert_eq!(p.obstacles.len(), 3);
         assert_eq!((p.features.before_gate, p.features.after_gate), (2, 1));
-        assert!(p.points.iter().filter(|q| q.used_as.starts_with("gate post")).count() == 4);
+        assert!(
+            p.points
+                .iter()
+                .filter(|q| q.used_as.starts_with("gate post"))
+                .count()
+                == 4
+        );
     }
 
     #[test]
@@ -315,14 +410,20 @@ mod tests {
         let p = run(&[(ObjectClass::Gate, r#"<point x="50" y="50">g</point>"#)]);
         let g = p.gate.unwrap();
         for (post, want) in g.posts.iter().zip([[0.0, 0.4], [0.0, -0.4]]) {
-            assert!((post[0] - want[0]).abs() < 1e-12 && (post[1] - want[1]).abs() < 1e-12, "{post:?}");
+            assert!(
+                (post[0] - want[0]).abs() < 1e-12 && (post[1] - want[1]).abs() < 1e-12,
+                "{post:?}"
+            );
         }
     }
 
     #[test]
     fn truncation_and_miscount_warn_and_off_arena_points_are_dropped() {
         let setup = SceneSetup::new([-0.9, 0.0], [0.9, 0.0]);
-        let camera = CameraMap::Arena { min: [-2.0, -2.0], max: [2.0, 2.0] };
+        let camera = CameraMap::Arena {
+            min: [-2.0, -2.0],
+            max: [2.0, 2.0],
+        };
         let answers = vec![ClassAnswer {
             class: ObjectClass::Human,
             prompt: "Point to each human.".into(),
@@ -333,7 +434,13 @@ mod tests {
         assert_eq!(p.obstacles.len(), 1);
         assert_eq!(p.points.len(), 2);
         assert!(p.points[1].used_as.contains("off the arena"));
-        assert!(p.warnings.iter().any(|w| w.contains("cut off at max_tokens")), "{:?}", p.warnings);
+        assert!(
+            p.warnings
+                .iter()
+                .any(|w| w.contains("cut off at max_tokens")),
+            "{:?}",
+            p.warnings
+        );
         assert!(p.scene.validate().is_ok());
     }
 }

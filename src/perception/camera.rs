@@ -93,34 +93,41 @@ impl CameraMap {
             field: field.to_string(),
             message,
         };
-        let f: CameraFile =
-            serde_json::from_str(text).map_err(|e| err("(json)", format!("not a valid camera file: {e}")))?;
+        let f: CameraFile = serde_json::from_str(text)
+            .map_err(|e| err("(json)", format!("not a valid camera file: {e}")))?;
         if f.version != 1 {
             return Err(err("version", format!("must be 1, found {}", f.version)));
         }
         if f.image_size[0] == 0 || f.image_size[1] == 0 {
             return Err(err("image_size", "width and height must be > 0".into()));
         }
-        let m = match (f.affine, f.correspondences) {
-            (Some(a), None) => {
-                if a.iter().flatten().any(|v| !v.is_finite()) {
-                    return Err(err("affine", "every number must be finite".into()));
+        let m =
+            match (f.affine, f.correspondences) {
+                (Some(a), None) => {
+                    if a.iter().flatten().any(|v| !v.is_finite()) {
+                        return Err(err("affine", "every number must be finite".into()));
+                    }
+                    let m = Matrix3::new(
+                        a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2], 0.0, 0.0, 1.0,
+                    );
+                    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+                    if det.abs() < 1e-12 {
+                        return Err(err(
+                            "affine",
+                            "the map is singular (it flattens the image onto a line)".into(),
+                        ));
+                    }
+                    m
                 }
-                let m = Matrix3::new(a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2], 0.0, 0.0, 1.0);
-                let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-                if det.abs() < 1e-12 {
-                    return Err(err("affine", "the map is singular (it flattens the image onto a line)".into()));
+                (None, Some(c)) => {
+                    solve_homography(&c).map_err(|(field, message)| err(&field, message))?
                 }
-                m
-            }
-            (None, Some(c)) => solve_homography(&c).map_err(|(field, message)| err(&field, message))?,
-            _ => {
-                return Err(err(
+                _ => return Err(err(
                     "affine",
-                    "give exactly one of `affine` (a 2x3 matrix) and `correspondences` (4 or more)".into(),
-                ))
-            }
-        };
+                    "give exactly one of `affine` (a 2x3 matrix) and `correspondences` (4 or more)"
+                        .into(),
+                )),
+            };
         // The horizon (w = 0) must not cross the frame: w is linear in (u, v),
         // so checking the four corners covers the whole rectangle.
         let [w, h] = f.image_size.map(|v| v as f64);
@@ -129,7 +136,10 @@ impl CameraMap {
             .map(|c| (m * Vector3::new(c[0], c[1], 1.0)).z)
             .collect();
         if !(ws.iter().all(|&v| v > 1e-12) || ws.iter().all(|&v| v < -1e-12)) {
-            return Err(err("correspondences", "the map sends part of the image to infinity".into()));
+            return Err(err(
+                "correspondences",
+                "the map sends part of the image to infinity".into(),
+            ));
         }
         Ok(CameraMap::Calibrated {
             image_px: f.image_size,
@@ -160,7 +170,10 @@ impl CameraMap {
                 min[0] + p.x_pct / 100.0 * (max[0] - min[0]),
                 max[1] - p.y_pct / 100.0 * (max[1] - min[1]),
             ],
-            CameraMap::Calibrated { image_px, world_from_pixel } => {
+            CameraMap::Calibrated {
+                image_px,
+                world_from_pixel,
+            } => {
                 let [u, v] = g.original_px_of(p.x_pct, p.y_pct);
                 let su = image_px[0] as f64 / g.original_px[0] as f64;
                 let sv = image_px[1] as f64 / g.original_px[1] as f64;
@@ -180,8 +193,16 @@ fn normaliser(pts: &[[f64; 2]]) -> Matrix3<f64> {
     let n = pts.len() as f64;
     let cx = pts.iter().map(|p| p[0]).sum::<f64>() / n;
     let cy = pts.iter().map(|p| p[1]).sum::<f64>() / n;
-    let mean = pts.iter().map(|p| (p[0] - cx).hypot(p[1] - cy)).sum::<f64>() / n;
-    let s = if mean > 0.0 { std::f64::consts::SQRT_2 / mean } else { 1.0 };
+    let mean = pts
+        .iter()
+        .map(|p| (p[0] - cx).hypot(p[1] - cy))
+        .sum::<f64>()
+        / n;
+    let s = if mean > 0.0 {
+        std::f64::consts::SQRT_2 / mean
+    } else {
+        1.0
+    };
     Matrix3::new(s, 0.0, -s * cx, 0.0, s, -s * cy, 0.0, 0.0, 1.0)
 }
 
@@ -199,11 +220,17 @@ fn area2(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
 fn solve_homography(c: &[Correspondence]) -> Result<Matrix3<f64>, (String, String)> {
     let field = "correspondences".to_string();
     if c.len() < 4 {
-        return Err((field, format!("a homography needs at least 4, found {}", c.len())));
+        return Err((
+            field,
+            format!("a homography needs at least 4, found {}", c.len()),
+        ));
     }
     for (i, k) in c.iter().enumerate() {
         if k.pixel.iter().chain(&k.arena).any(|v| !v.is_finite()) {
-            return Err((format!("correspondences[{i}]"), "every number must be finite".into()));
+            return Err((
+                format!("correspondences[{i}]"),
+                "every number must be finite".into(),
+            ));
         }
     }
     let px: Vec<[f64; 2]> = c.iter().map(|k| k.pixel).collect();
@@ -216,7 +243,9 @@ fn solve_homography(c: &[Correspondence]) -> Result<Matrix3<f64>, (String, Strin
                 if area2(n[a], n[b], n[d]).abs() < 1e-6 {
                     return Err((
                         field,
-                        format!("the {name} points {a}, {b} and {d} are on one line; pick four corners"),
+                        format!(
+                            "the {name} points {a}, {b} and {d} are on one line; pick four corners"
+                        ),
                     ));
                 }
             }
@@ -228,27 +257,43 @@ fn solve_homography(c: &[Correspondence]) -> Result<Matrix3<f64>, (String, Strin
         let [u, v] = apply(&tp, *p);
         let [x, y] = apply(&ta, *q);
         let r = 2 * i;
-        for (j, val) in [-u, -v, -1.0, 0.0, 0.0, 0.0, x * u, x * v, x].into_iter().enumerate() {
+        for (j, val) in [-u, -v, -1.0, 0.0, 0.0, 0.0, x * u, x * v, x]
+            .into_iter()
+            .enumerate()
+        {
             a[(r, j)] = val;
         }
-        for (j, val) in [0.0, 0.0, 0.0, -u, -v, -1.0, y * u, y * v, y].into_iter().enumerate() {
+        for (j, val) in [0.0, 0.0, 0.0, -u, -v, -1.0, y * u, y * v, y]
+            .into_iter()
+            .enumerate()
+        {
             a[(r + 1, j)] = val;
         }
     }
     let svd = a.svd(false, true);
-    let v_t = svd.v_t.ok_or((field.clone(), "the solve failed".to_string()))?;
-    let (k, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .fold((0, f64::INFINITY), |best, (i, &s)| if s < best.1 { (i, s) } else { best });
+    let v_t = svd
+        .v_t
+        .ok_or((field.clone(), "the solve failed".to_string()))?;
+    let (k, _) =
+        svd.singular_values
+            .iter()
+            .enumerate()
+            .fold(
+                (0, f64::INFINITY),
+                |best, (i, &s)| if s < best.1 { (i, s) } else { best },
+            );
     let h = v_t.row(k);
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
-    let ta_inv = ta.try_inverse().ok_or((field.clone(), "degenerate arena points".to_string()))?;
+    let ta_inv = ta
+        .try_inverse()
+        .ok_or((field.clone(), "degenerate arena points".to_string()))?;
     let mut m = ta_inv * hn * tp;
     let norm = m.norm();
     if !norm.is_finite() || norm < 1e-300 || m.determinant().abs() < 1e-18 * norm.powi(3) {
-        return Err((field, "the points do not define a usable map (degenerate)".into()));
+        return Err((
+            field,
+            "the points do not define a usable map (degenerate)".into(),
+        ));
     }
     m /= norm;
     for (i, (p, q)) in px.iter().zip(&ar).enumerate() {
@@ -257,7 +302,10 @@ fn solve_homography(c: &[Correspondence]) -> Result<Matrix3<f64>, (String, Strin
         if !e.is_finite() || e > MAX_REPROJECTION_M {
             return Err((
                 format!("correspondences[{i}]"),
-                format!("maps to ({:.3}, {:.3}), {e:.3} m from its arena point: the pairs disagree", r[0], r[1]),
+                format!(
+                    "maps to ({:.3}, {:.3}), {e:.3} m from its arena point: the pairs disagree",
+                    r[0], r[1]
+                ),
             ));
         }
     }
@@ -273,7 +321,12 @@ mod tests {
     fn geometry(w: u32, h: u32) -> FrameGeometry {
         FrameGeometry {
             original_px: [w, h],
-            crop: Crop { x_px: 0, y_px: 0, width_px: w, height_px: h },
+            crop: Crop {
+                x_px: 0,
+                y_px: 0,
+                width_px: w,
+                height_px: h,
+            },
             sent_px: [w, h],
         }
     }
@@ -300,15 +353,26 @@ mod tests {
         let m = CameraMap::from_json_str(QUAD, "cam.json").unwrap();
         let g = geometry(1000, 800);
         let p = m.to_arena(&g, pct(10.0, 50.0 / 8.0)).unwrap();
-        assert!((p[0] + 1.0).abs() < 1e-9 && (p[1] - 1.0).abs() < 1e-9, "{p:?}");
+        assert!(
+            (p[0] + 1.0).abs() < 1e-9 && (p[1] - 1.0).abs() < 1e-9,
+            "{p:?}"
+        );
         // The same frame at half resolution, cropped to its right half.
         let g2 = FrameGeometry {
             original_px: [500, 400],
-            crop: Crop { x_px: 250, y_px: 0, width_px: 250, height_px: 400 },
+            crop: Crop {
+                x_px: 250,
+                y_px: 0,
+                width_px: 250,
+                height_px: 400,
+            },
             sent_px: [250, 400],
         };
         let q = m.to_arena(&g2, pct(90.0 * 2.0 - 100.0, 10.0)).unwrap();
-        assert!((q[0] - 1.0).abs() < 1e-9 && (q[1] - 1.0).abs() < 1e-9, "{q:?}");
+        assert!(
+            (q[0] - 1.0).abs() < 1e-9 && (q[1] - 1.0).abs() < 1e-9,
+            "{q:?}"
+        );
         assert!(m.check_frame(&g2).is_ok());
         assert!(m.check_frame(&geometry(1000, 1000)).is_err());
     }
@@ -320,7 +384,10 @@ mod tests {
             "a.json",
         )
         .unwrap();
-        assert_eq!(m.to_arena(&geometry(200, 100), pct(50.0, 50.0)), Some([0.0, 0.0]));
+        assert_eq!(
+            m.to_arena(&geometry(200, 100), pct(50.0, 50.0)),
+            Some([0.0, 0.0])
+        );
     }
 
     fn field_of(text: &str) -> String {
@@ -329,19 +396,46 @@ mod tests {
 
     #[test]
     fn rejects_bad_files_by_field() {
-        assert_eq!(field_of(&QUAD.replace("\"version\": 1", "\"version\": 2")), "version");
-        assert_eq!(field_of(&QUAD.replace("[950, 780]", "[500, 65]")), "correspondences");
-        assert_eq!(field_of(&QUAD.replace("\"image_size\"", "\"image_sise\"")), "(json)");
+        assert_eq!(
+            field_of(&QUAD.replace("\"version\": 1", "\"version\": 2")),
+            "version"
+        );
+        assert_eq!(
+            field_of(&QUAD.replace("[950, 780]", "[500, 65]")),
+            "correspondences"
+        );
+        assert_eq!(
+            field_of(&QUAD.replace("\"image_size\"", "\"image_sise\"")),
+            "(json)"
+        );
         assert_eq!(
             field_of(r#"{"version": 1, "image_size": [2, 1], "affine": [[1, 2, 0], [2, 4, 0]]}"#),
             "affine"
         );
-        assert_eq!(field_of(r#"{"version": 1, "image_size": [2, 1]}"#), "affine");
+        assert_eq!(
+            field_of(r#"{"version": 1, "image_size": [2, 1]}"#),
+            "affine"
+        );
         let five = QUAD.replace(
             r#"{"pixel": [60, 700], "arena": [-1, -1]} ]"#,
             r#"{"pixel": [60, 700], "arena": [-1, -1]}, {"pixel": [500, 400], "arena": [1.5, 1.5]} ]"#,
         );
         assert!(field_of(&five).starts_with("correspondences["));
+    }
+
+    #[test]
+    fn the_shipped_example_is_valid() {
+        let text = include_str!("../../examples/camera-ceiling.json");
+        let m = CameraMap::from_json_str(text, "examples/camera-ceiling.json").unwrap();
+        let g = geometry(1920, 1080);
+        // The frame's centre is near the arena's centre; the corner markers are on the corners.
+        let c = m.to_arena(&g, pct(50.0, 50.0)).unwrap();
+        assert!(c[0].abs() < 0.05 && c[1].abs() < 0.05, "{c:?}");
+        let tl = m.to_arena(&g, pct(472.0 / 19.2, 52.0 / 10.8)).unwrap();
+        assert!(
+            (tl[0] + 1.0).abs() < 1e-6 && (tl[1] - 1.0).abs() < 1e-6,
+            "{tl:?}"
+        );
     }
 
     proptest! {

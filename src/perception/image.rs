@@ -2,12 +2,14 @@
 //! anything absurdly large *before* decoding (dimensions come from the header,
 //! the decoder runs under `image::Limits`, so an image bomb cannot allocate
 //! gigabytes), apply the optional crop, downscale so the longest side is at
-//! most [`MAX_SIDE_PX`], and encode it as a base64 data URL. Keeps the frame
+//! most [`MAX_SIDE_PX`] (fast_image_resize, SIMD), encode it as JPEG
+//! (jpeg-encoder) in a base64 data URL. Keeps the frame
 //! geometry (original size, crop, size actually sent) that the camera mapping
 //! needs. Reading the file is the only I/O; this module must not talk to the
 //! network or interpret the picture.
 
 use base64::Engine;
+use fast_image_resize as fr;
 use image::{DynamicImage, ImageFormat, ImageReader, Limits};
 use serde::Serialize;
 use std::io::Cursor;
@@ -104,6 +106,8 @@ pub enum ImageError {
     Refused(String),
     #[error("cannot decode: {0}")]
     Decode(#[from] image::ImageError),
+    #[error("cannot re-encode the image to send it: {0}")]
+    Encode(String),
 }
 
 /// Read, check, crop, downscale and encode an image file.
@@ -150,28 +154,42 @@ pub fn prepare_image(bytes: &[u8], crop: Option<Crop>) -> Result<PreparedImage, 
     };
     if whole && (tw, th) == (w, h) {
         // Small enough and uncropped: send the file's own bytes.
-        let mime = if format == ImageFormat::Png { "png" } else { "jpeg" };
+        let mime = if format == ImageFormat::Png {
+            "png"
+        } else {
+            "jpeg"
+        };
         return Ok(PreparedImage {
             geometry,
             data_url: data_url(mime, bytes),
         });
     }
-    let cropped = if whole {
-        img
-    } else {
-        img.crop_imm(crop.x_px, crop.y_px, crop.width_px, crop.height_px)
-    };
+    let rgb = DynamicImage::ImageRgb8(img.into_rgb8());
     let sent = if (tw, th) == (crop.width_px, crop.height_px) {
-        cropped
+        rgb.crop_imm(crop.x_px, crop.y_px, crop.width_px, crop.height_px)
     } else {
-        cropped.resize_exact(tw, th, image::imageops::FilterType::Triangle)
+        let mut dst = DynamicImage::new(tw, th, image::ColorType::Rgb8);
+        let options = fr::ResizeOptions::new()
+            .resize_alg(fr::ResizeAlg::Convolution(fr::FilterType::Bilinear))
+            .crop(
+                crop.x_px as f64,
+                crop.y_px as f64,
+                crop.width_px as f64,
+                crop.height_px as f64,
+            );
+        fr::Resizer::new()
+            .resize(&rgb, &mut dst, &options)
+            .map_err(|e| ImageError::Encode(e.to_string()))?;
+        dst
     };
-    let rgb = DynamicImage::ImageRgb8(sent.into_rgb8());
     let mut jpeg = Vec::with_capacity((tw as usize * th as usize) / 4);
-    rgb.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(
-        &mut jpeg,
-        JPEG_QUALITY,
-    ))?;
+    let (w16, h16) = (
+        u16::try_from(tw).map_err(|e| ImageError::Encode(e.to_string()))?,
+        u16::try_from(th).map_err(|e| ImageError::Encode(e.to_string()))?,
+    );
+    jpeg_encoder::Encoder::new(&mut jpeg, JPEG_QUALITY)
+        .encode(sent.as_bytes(), w16, h16, jpeg_encoder::ColorType::Rgb)
+        .map_err(|e| ImageError::Encode(e.to_string()))?;
     Ok(PreparedImage {
         geometry,
         data_url: data_url("jpeg", &jpeg),
@@ -259,13 +277,22 @@ mod tests {
         assert_eq!(p.geometry.sent_px, [1000, 1000]);
         assert_eq!(p.geometry.original_px_of(50.0, 50.0), [600.0, 500.0]);
         let bad: Crop = "1500,0,1000,10".parse().unwrap();
-        assert!(matches!(prepare_image(&bytes, Some(bad)), Err(ImageError::Refused(_))));
+        assert!(matches!(
+            prepare_image(&bytes, Some(bad)),
+            Err(ImageError::Refused(_))
+        ));
     }
 
     #[test]
     fn refuses_non_images_and_bombs_before_decoding() {
-        assert!(matches!(prepare_image(b"GIF89a....", None), Err(ImageError::Refused(_))));
-        assert!(matches!(prepare_image(b"{\"json\": 1}", None), Err(ImageError::Refused(_))));
+        assert!(matches!(
+            prepare_image(b"GIF89a....", None),
+            Err(ImageError::Refused(_))
+        ));
+        assert!(matches!(
+            prepare_image(b"{\"json\": 1}", None),
+            Err(ImageError::Refused(_))
+        ));
         // A valid PNG header claiming 100000 x 100000 pixels, nothing behind it.
         let mut bomb = png(1, 1);
         bomb[16..20].copy_from_slice(&100_000u32.to_be_bytes());
@@ -280,13 +307,44 @@ mod tests {
         assert!("1,2,0,4".parse::<Crop>().is_err());
     }
 
+    #[test]
+    fn crop_and_downscale_keep_the_right_pixels() {
+        let img = image::RgbImage::from_fn(3000, 1000, |x, _| {
+            if x < 1500 {
+                image::Rgb([255, 0, 0])
+            } else {
+                image::Rgb([0, 0, 255])
+            }
+        });
+        let mut bytes = Vec::new();
+        DynamicImage::ImageRgb8(img)
+            .write_to(&mut Cursor::new(&mut bytes), ImageFormat::Png)
+            .unwrap();
+        let p = prepare_image(&bytes, Some("1500,0,1500,1000".parse().unwrap())).unwrap();
+        assert_eq!(p.geometry.sent_px, [1008, 672]);
+        let b64 = p.data_url.strip_prefix("data:image/jpeg;base64,").unwrap();
+        let jpeg = base64::engine::general_purpose::STANDARD
+            .decode(b64)
+            .unwrap();
+        let back = image::load_from_memory(&jpeg).unwrap().into_rgb8();
+        assert_eq!(back.dimensions(), (1008, 672));
+        for (x, y) in [(0, 0), (504, 336), (1007, 671)] {
+            let px = back.get_pixel(x, y).0;
+            assert!(px[2] > 200 && px[0] < 40, "pixel ({x}, {y}) = {px:?}");
+        }
+    }
+
     /// CRC-32 (IEEE) as PNG chunks use it.
     fn crc32(data: &[u8]) -> u32 {
         let mut c = 0xFFFF_FFFFu32;
         for &b in data {
             c ^= b as u32;
             for _ in 0..8 {
-                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
             }
         }
         !c

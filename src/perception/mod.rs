@@ -80,7 +80,12 @@ pub struct Prompts(pub Vec<(ObjectClass, String)>);
 
 impl Default for Prompts {
     fn default() -> Prompts {
-        Prompts(ObjectClass::ALL.iter().map(|c| (*c, c.default_prompt().to_string())).collect())
+        Prompts(
+            ObjectClass::ALL
+                .iter()
+                .map(|c| (*c, c.default_prompt().to_string()))
+                .collect(),
+        )
     }
 }
 
@@ -118,7 +123,11 @@ impl SceneSetup {
     pub fn new(start: [f64; 2], goal: [f64; 2]) -> SceneSetup {
         SceneSetup {
             name: "perceived".into(),
-            arena: Arena { min: [-1.0, -1.0], max: [1.0, 1.0], ceiling: 2.5 },
+            arena: Arena {
+                min: [-1.0, -1.0],
+                max: [1.0, 1.0],
+                ceiling: 2.5,
+            },
             altitude_m: 1.0,
             start,
             goal,
@@ -135,9 +144,19 @@ impl SceneSetup {
     pub fn validate(&self) -> Result<(), PerceptionError> {
         let bad = |m: String| Err(PerceptionError::Args(m));
         let a = &self.arena;
-        let all = [a.min[0], a.min[1], a.max[0], a.max[1], a.ceiling, self.altitude_m];
+        let all = [
+            a.min[0],
+            a.min[1],
+            a.max[0],
+            a.max[1],
+            a.ceiling,
+            self.altitude_m,
+        ];
         if all.iter().any(|v| !v.is_finite()) || a.max[0] <= a.min[0] || a.max[1] <= a.min[1] {
-            return bad(format!("--arena {:?}..{:?} is not a rectangle", a.min, a.max));
+            return bad(format!(
+                "--arena {:?}..{:?} is not a rectangle",
+                a.min, a.max
+            ));
         }
         for (flag, p) in [("--start", self.start), ("--goal", self.goal)] {
             let inside = p.iter().all(|v| v.is_finite())
@@ -153,12 +172,20 @@ impl SceneSetup {
         if (self.start[0] - self.goal[0]).hypot(self.start[1] - self.goal[1]) < 1e-6 {
             return bad("--start and --goal are the same point".into());
         }
-        let sizes = [self.human_radius_m, self.stand_radius_m, self.post_radius_m, self.gate_width_m];
+        let sizes = [
+            self.human_radius_m,
+            self.stand_radius_m,
+            self.post_radius_m,
+            self.gate_width_m,
+        ];
         if sizes.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return bad("obstacle radii and the gate width must be > 0".into());
         }
         if self.altitude_m <= 0.0 || self.altitude_m >= a.ceiling {
-            return bad(format!("altitude {} must be above 0 and below the ceiling {}", self.altitude_m, a.ceiling));
+            return bad(format!(
+                "altitude {} must be above 0 and below the ceiling {}",
+                self.altitude_m, a.ceiling
+            ));
         }
         Ok(())
     }
@@ -198,12 +225,9 @@ impl PerceiveOptions {
 /// Why perception failed; [`PerceptionError::class`] gives the exit code.
 #[derive(Debug, thiserror::Error)]
 pub enum PerceptionError {
-    #[error("{path}: {source}")]
-    Image {
-        path: String,
-        #[source]
-        source: ImageError,
-    },
+    /// Displayed whole (path and reason), so it has no separate source.
+    #[error("{path}: {reason}")]
+    Image { path: String, reason: ImageError },
     #[error(transparent)]
     Camera(#[from] CameraError),
     #[error("{0}")]
@@ -244,8 +268,11 @@ pub fn perceive(opts: &PerceiveOptions) -> Result<Perception, PerceptionError> {
         rt.block_on(perceive_async(opts))
     };
     if tokio::runtime::Handle::try_current().is_ok() {
-        std::thread::scope(|s| s.spawn(run).join())
-            .unwrap_or_else(|_| Err(PerceptionError::Args("the perception thread panicked".into())))
+        std::thread::scope(|s| s.spawn(run).join()).unwrap_or_else(|_| {
+            Err(PerceptionError::Args(
+                "the perception thread panicked".into(),
+            ))
+        })
     } else {
         run()
     }
@@ -261,10 +288,11 @@ pub async fn perceive_async(opts: &PerceiveOptions) -> Result<Perception, Percep
         None => CameraMap::spanning(setup.arena.min, setup.arena.max),
     };
     let shown = opts.image.display().to_string();
-    let image = image::load_image(&opts.image, opts.crop).map_err(|source| PerceptionError::Image {
-        path: shown.clone(),
-        source,
-    })?;
+    let image =
+        image::load_image(&opts.image, opts.crop).map_err(|reason| PerceptionError::Image {
+            path: shown.clone(),
+            reason,
+        })?;
     camera
         .check_frame(&image.geometry)
         .map_err(|m| PerceptionError::Args(format!("{shown}: {m}")))?;
@@ -272,15 +300,26 @@ pub async fn perceive_async(opts: &PerceiveOptions) -> Result<Perception, Percep
     let model = Arc::new(client.model().await?);
     let data_url = Arc::new(image.data_url);
     let mut tasks = tokio::task::JoinSet::new();
-    let prompts: Vec<(ObjectClass, String)> =
-        opts.prompts.0.iter().filter(|(_, p)| !p.trim().is_empty()).cloned().collect();
+    let prompts: Vec<(ObjectClass, String)> = opts
+        .prompts
+        .0
+        .iter()
+        .filter(|(_, p)| !p.trim().is_empty())
+        .cloned()
+        .collect();
     for (i, (_, prompt)) in prompts.iter().enumerate() {
-        let (client, model, data_url, prompt) = (client.clone(), model.clone(), data_url.clone(), prompt.clone());
+        let (client, model, data_url, prompt) = (
+            client.clone(),
+            model.clone(),
+            data_url.clone(),
+            prompt.clone(),
+        );
         tasks.spawn(async move { (i, client.ask(&model, &prompt, &data_url).await) });
     }
     let mut replies: Vec<Option<VlmAnswer>> = vec![None; prompts.len()];
     while let Some(joined) = tasks.join_next().await {
-        let (i, reply) = joined.map_err(|e| PerceptionError::Args(format!("a VLM request task failed: {e}")))?;
+        let (i, reply) =
+            joined.map_err(|e| PerceptionError::Args(format!("a VLM request task failed: {e}")))?;
         if let Some(slot) = replies.get_mut(i) {
             *slot = Some(reply?);
         }
@@ -289,7 +328,12 @@ pub async fn perceive_async(opts: &PerceiveOptions) -> Result<Perception, Percep
         .into_iter()
         .zip(replies)
         .filter_map(|((class, prompt), reply)| {
-            reply.map(|r| ClassAnswer { class, prompt, answer: r.text, finish_reason: r.finish_reason })
+            reply.map(|r| ClassAnswer {
+                class,
+                prompt,
+                answer: r.text,
+                finish_reason: r.finish_reason,
+            })
         })
         .collect();
     assemble(&model, image.geometry, &camera, &setup, answers)

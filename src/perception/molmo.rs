@@ -116,11 +116,25 @@ pub enum VlmError {
     #[error("--vlm-url {url:?} is not a usable http(s) URL: {message}")]
     BadUrl { url: String, message: String },
     #[error("VLM server {url} unreachable after {attempts} attempt(s): {message}; check the server is running and --vlm-url / {URL_ENV}")]
-    Unreachable { url: String, attempts: u32, message: String },
+    Unreachable {
+        url: String,
+        attempts: u32,
+        message: String,
+    },
     #[error("VLM server {url} did not answer within {timeout_s} s ({attempts} attempt(s)); check the model is loaded, or raise --vlm-timeout-s")]
-    Timeout { url: String, attempts: u32, timeout_s: f64 },
+    Timeout {
+        url: String,
+        attempts: u32,
+        timeout_s: f64,
+    },
     #[error("VLM server {url} answered HTTP {status}{}: {message}; {hint}", attempts_note(*attempts))]
-    Status { url: String, status: u16, attempts: u32, message: String, hint: &'static str },
+    Status {
+        url: String,
+        status: u16,
+        attempts: u32,
+        message: String,
+        hint: &'static str,
+    },
     #[error("VLM server {url} sent a reply that is not a chat completion: {message}; check --vlm-url points at an OpenAI-compatible /v1 endpoint")]
     BadReply { url: String, message: String },
 }
@@ -189,7 +203,10 @@ impl MolmoClient {
         };
         let parsed = reqwest::Url::parse(&base).map_err(|e| bad(e.to_string()))?;
         if !matches!(parsed.scheme(), "http" | "https") {
-            return Err(bad(format!("scheme {:?} is not http or https", parsed.scheme())));
+            return Err(bad(format!(
+                "scheme {:?} is not http or https",
+                parsed.scheme()
+            )));
         }
         let http = reqwest::Client::builder()
             .connect_timeout(cfg.connect_timeout)
@@ -227,7 +244,12 @@ impl MolmoClient {
     }
 
     /// Ask one prompt about one image (a `data:` URL).
-    pub async fn ask(&self, model: &str, prompt: &str, image_data_url: &str) -> Result<VlmAnswer, VlmError> {
+    pub async fn ask(
+        &self,
+        model: &str,
+        prompt: &str,
+        image_data_url: &str,
+    ) -> Result<VlmAnswer, VlmError> {
         let url = format!("{}/chat/completions", self.base);
         let body = json!({
             "model": model,
@@ -246,10 +268,11 @@ impl MolmoClient {
             url: url.clone(),
             message,
         };
-        let c: Completion = serde_json::from_str(&text).map_err(|e| match error_message(&text) {
-            Some(m) => bad(format!("an error object: {m}")),
-            None => bad(format!("{e}")),
-        })?;
+        let c: Completion =
+            serde_json::from_str(&text).map_err(|e| match error_message(&text) {
+                Some(m) => bad(format!("an error object: {m}")),
+                None => bad(format!("{e}")),
+            })?;
         let choice = c
             .choices
             .into_iter()
@@ -262,7 +285,11 @@ impl MolmoClient {
     }
 
     /// Send with retries; the body of the first 2xx reply.
-    async fn send(&self, url: &str, build: impl Fn() -> reqwest::RequestBuilder) -> Result<String, VlmError> {
+    async fn send(
+        &self,
+        url: &str,
+        build: impl Fn() -> reqwest::RequestBuilder,
+    ) -> Result<String, VlmError> {
         let mut attempt: u32 = 0;
         let mut retried_500 = false;
         loop {
@@ -287,8 +314,9 @@ impl MolmoClient {
                             };
                             let retryable = match status {
                                 408 | 429 | 502..=504 => true,
+                                // A plain 500 is often a bug, not a blip: once.
                                 500 => !std::mem::replace(&mut retried_500, true),
-                                501..=599 => false,
+                                // 501, 505…, and every other 4xx: retrying cannot help.
                                 _ => false,
                             };
                             if !retryable {
@@ -304,7 +332,9 @@ impl MolmoClient {
             if attempt > self.cfg.retries {
                 return Err(error);
             }
-            let delay = retry_after.map(|d| d.min(MAX_RETRY_AFTER)).unwrap_or_else(|| self.backoff(attempt));
+            let delay = retry_after
+                .map(|d| d.min(MAX_RETRY_AFTER))
+                .unwrap_or_else(|| self.backoff(attempt));
             tokio::time::sleep(delay).await;
         }
     }
@@ -327,7 +357,10 @@ impl MolmoClient {
 
     /// base · 2^(attempt−1), capped, times a jitter factor in [0.5, 1).
     fn backoff(&self, attempt: u32) -> Duration {
-        let exp = self.cfg.backoff_base.saturating_mul(1u32 << attempt.saturating_sub(1).min(16));
+        let exp = self
+            .cfg
+            .backoff_base
+            .saturating_mul(1u32 << attempt.saturating_sub(1).min(16));
         let capped = exp.min(self.cfg.backoff_max);
         capped.mul_f64(rand::rng().random_range(0.5..1.0))
     }
@@ -335,9 +368,14 @@ impl MolmoClient {
 
 /// The `Retry-After` header in seconds (HTTP dates fall back to backoff).
 fn retry_after(resp: &reqwest::Response) -> Option<Duration> {
-    let v = resp.headers().get(reqwest::header::RETRY_AFTER)?.to_str().ok()?;
+    let v = resp
+        .headers()
+        .get(reqwest::header::RETRY_AFTER)?
+        .to_str()
+        .ok()?;
     let s: f64 = v.trim().parse().ok()?;
-    (s.is_finite() && s >= 0.0).then(|| Duration::from_secs_f64(s.min(MAX_RETRY_AFTER.as_secs_f64())))
+    (s.is_finite() && s >= 0.0)
+        .then(|| Duration::from_secs_f64(s.min(MAX_RETRY_AFTER.as_secs_f64())))
 }
 
 /// The message of either vLLM error shape (`{"object":"error","message":…}`
@@ -355,7 +393,11 @@ pub fn error_message(body: &str) -> Option<String> {
         return v.get("message").and_then(pick).map(|m| snippet(&m));
     }
     if let Some(e) = v.get("error") {
-        return e.get("message").and_then(pick).or_else(|| pick(e)).map(|m| snippet(&m));
+        return e
+            .get("message")
+            .and_then(pick)
+            .or_else(|| pick(e))
+            .map(|m| snippet(&m));
     }
     v.get("detail").and_then(pick).map(|m| snippet(&m))
 }
@@ -372,9 +414,14 @@ fn snippet(s: &str) -> String {
     }
 }
 
+/// The causes of a transport error ("tcp connect error: Connection refused"),
+/// without reqwest's own top line, which repeats the URL.
 fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
-    let mut parts = vec![e.to_string()];
-    let mut cur = e.source();
+    let Some(first) = e.source() else {
+        return e.to_string();
+    };
+    let mut parts = vec![first.to_string()];
+    let mut cur = first.source();
     while let Some(s) = cur {
         let t = s.to_string();
         if !parts.iter().any(|p| p.contains(&t)) {
@@ -392,10 +439,16 @@ mod tests {
     #[test]
     fn both_vllm_error_shapes() {
         let a = r#"{"object":"error","message":"The model `x` does not exist.","type":"NotFoundError","param":null,"code":404}"#;
-        assert_eq!(error_message(a).as_deref(), Some("The model `x` does not exist."));
+        assert_eq!(
+            error_message(a).as_deref(),
+            Some("The model `x` does not exist.")
+        );
         let b = r#"{"error":{"message":"Unauthorized","type":"invalid_request_error","code":401}}"#;
         assert_eq!(error_message(b).as_deref(), Some("Unauthorized"));
-        assert_eq!(error_message(r#"{"detail":"Not Found"}"#).as_deref(), Some("Not Found"));
+        assert_eq!(
+            error_message(r#"{"detail":"Not Found"}"#).as_deref(),
+            Some("Not Found")
+        );
         assert_eq!(error_message("<html>"), None);
         assert_eq!(snippet(&"é".repeat(300)).chars().count(), 201);
     }
@@ -406,10 +459,19 @@ mod tests {
         cfg.api_key = Some(ApiKey::new("sk-secret-123"));
         let client = MolmoClient::new(cfg).unwrap();
         let shown = format!("{client:?}");
-        assert!(!shown.contains("sk-secret-123") && shown.contains("redacted"), "{shown}");
+        assert!(
+            !shown.contains("sk-secret-123") && shown.contains("redacted"),
+            "{shown}"
+        );
         assert_eq!(client.base, "http://127.0.0.1:1/v1");
-        assert!(matches!(MolmoClient::new(VlmConfig::new("ftp://x")), Err(VlmError::BadUrl { .. })));
-        assert!(matches!(MolmoClient::new(VlmConfig::new("not a url")), Err(VlmError::BadUrl { .. })));
+        assert!(matches!(
+            MolmoClient::new(VlmConfig::new("ftp://x")),
+            Err(VlmError::BadUrl { .. })
+        ));
+        assert!(matches!(
+            MolmoClient::new(VlmConfig::new("not a url")),
+            Err(VlmError::BadUrl { .. })
+        ));
     }
 
     #[test]
@@ -417,7 +479,8 @@ mod tests {
         let client = MolmoClient::new(VlmConfig::new("http://127.0.0.1:1/v1")).unwrap();
         for attempt in 1..40 {
             let d = client.backoff(attempt);
-            let full = (Duration::from_millis(500) * 2u32.pow((attempt - 1).min(16))).min(Duration::from_secs(8));
+            let full = (Duration::from_millis(500) * 2u32.pow((attempt - 1).min(16)))
+                .min(Duration::from_secs(8));
             assert!(d >= full / 2 && d < full, "attempt {attempt}: {d:?}");
         }
     }

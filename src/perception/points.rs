@@ -50,7 +50,10 @@ pub fn parse_answer(text: &str) -> ParsedAnswer {
     let mut out = ParsedAnswer::default();
     let bytes = text.as_bytes();
     let mut i = 0;
-    while let Some(off) = bytes.get(i..).and_then(|b| b.iter().position(|&c| c == b'<')) {
+    while let Some(off) = bytes
+        .get(i..)
+        .and_then(|b| b.iter().position(|&c| c == b'<'))
+    {
         let start = i + off + 1;
         let name_end = scan(bytes, start, |c| c.is_ascii_alphanumeric());
         let name = text.get(start..name_end).unwrap_or("");
@@ -67,9 +70,14 @@ pub fn parse_answer(text: &str) -> ParsedAnswer {
     }
     let lower = text.to_ascii_lowercase();
     out.said_none = out.points.is_empty()
-        && ["there are none", "there is none", "there are no ", "there is no "]
-            .iter()
-            .any(|p| lower.contains(p));
+        && [
+            "there are none",
+            "there is none",
+            "there are no ",
+            "there is no ",
+        ]
+        .iter()
+        .any(|p| lower.contains(p));
     out.stated_count = stated_count(&lower);
     out
 }
@@ -99,7 +107,9 @@ fn parse_attrs(text: &str, from: usize) -> (Vec<(String, String)>, usize, bool) 
             Some(b'<') => return (attrs, j, false),
             Some(_) => {}
         }
-        let name_end = scan(bytes, j, |c| c.is_ascii_alphanumeric() || c == b'_' || c == b'-');
+        let name_end = scan(bytes, j, |c| {
+            c.is_ascii_alphanumeric() || c == b'_' || c == b'-'
+        });
         if name_end == j {
             j += 1; // stray character (a quote, '=', punctuation): skip it
             continue;
@@ -114,7 +124,10 @@ fn parse_attrs(text: &str, from: usize) -> (Vec<(String, String)>, usize, bool) 
         match bytes.get(v) {
             Some(&q) if q == b'"' || q == b'\'' => {
                 let body = v + 1;
-                match bytes.get(body..).and_then(|b| b.iter().position(|&c| c == q)) {
+                match bytes
+                    .get(body..)
+                    .and_then(|b| b.iter().position(|&c| c == q))
+                {
                     Some(len) => {
                         let value = text.get(body..body + len).unwrap_or("");
                         attrs.push((name, value.to_string()));
@@ -124,7 +137,9 @@ fn parse_attrs(text: &str, from: usize) -> (Vec<(String, String)>, usize, bool) 
                 }
             }
             Some(_) => {
-                let end = scan(bytes, v, |c| !c.is_ascii_whitespace() && c != b'>' && c != b'<');
+                let end = scan(bytes, v, |c| {
+                    !c.is_ascii_whitespace() && c != b'>' && c != b'<'
+                });
                 if end == bytes.len() {
                     return (attrs, end, false); // value may be cut off
                 }
@@ -165,7 +180,10 @@ fn points_from_attrs(attrs: &[(String, String)], out: &mut ParsedAnswer) {
             None => out.dropped += 1,
         }
     }
-    out.dropped += ys.iter().filter(|(k, _)| !xs.iter().any(|(kx, _)| kx == k)).count() as u32;
+    out.dropped += ys
+        .iter()
+        .filter(|(k, _)| !xs.iter().any(|(kx, _)| kx == k))
+        .count() as u32;
 }
 
 /// Molmo2 `coords`: groups separated by `;`, each `index (id x y)*`, 0–1000.
@@ -283,7 +301,8 @@ mod tests {
 
     #[test]
     fn molmo2_coords() {
-        let a = parse_answer(r#"<points coords="1 1 300 450 2 700 520" alt="human">human</points>"#);
+        let a =
+            parse_answer(r#"<points coords="1 1 300 450 2 700 520" alt="human">human</points>"#);
         assert_eq!(xy(&a), vec![(30.0, 45.0), (70.0, 52.0)]);
         let b = parse_answer(r#"<points coords="1 1 100 200;2 1 1001 5 2 900 1000">"#);
         assert_eq!(xy(&b), vec![(10.0, 20.0), (90.0, 100.0)]);
@@ -330,7 +349,9 @@ mod tests {
             prop_oneof![Just(">"), Just(""), Just("/>"), Just("<")],
             "[ a-z0-9<>\"=]{0,12}",
         )
-            .prop_map(|(open, attrs, close, tail)| format!("{open} {}{close}{tail}", attrs.join(" ")))
+            .prop_map(|(open, attrs, close, tail)| {
+                format!("{open} {}{close}{tail}", attrs.join(" "))
+            })
     }
 
     fn check_invariants(a: &ParsedAnswer) {

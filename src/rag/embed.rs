@@ -25,6 +25,8 @@ pub const MAX_SEQ_TOKENS: usize = 256;
 const NORM_FLOOR: f32 = 1e-12;
 /// Texts per forward pass in [`Embedder::embed_many`].
 const BATCH_SIZE: usize = 16;
+/// Most padded tokens per real token a batch may carry.
+const MAX_PADDING_RATIO: f64 = 1.25;
 
 /// One text's embedding: a unit vector and the tokens it was made from.
 #[derive(Debug, Clone, PartialEq)]
@@ -79,7 +81,11 @@ impl Embedder {
         // nobody rewrites it in place while we load (the installer renames new
         // files in). The tensors are copied out; the map is dropped after load.
         let st = unsafe { MmapedSafetensors::new(&files.safetensors) }.map_err(weights_err)?;
-        let vb = VarBuilder::from_backend(Box::new(PretransposedLinears(st)), DType::F32, device.clone());
+        let vb = VarBuilder::from_backend(
+            Box::new(PretransposedLinears(st)),
+            DType::F32,
+            device.clone(),
+        );
         let model = BertModel::load(vb, &config).map_err(weights_err)?;
         Ok(Embedder {
             model,
@@ -108,10 +114,9 @@ impl Embedder {
             .iter()
             .map(|t| self.encode(t))
             .collect::<Result<Vec<_>, _>>()?;
-        let mut order: Vec<usize> = (0..encodings.len()).collect();
-        order.sort_by_key(|&i| encodings[i].len());
+        let lengths: Vec<usize> = encodings.iter().map(Encoding::len).collect();
         let mut results: Vec<Option<Embedding>> = vec![None; encodings.len()];
-        for chunk in order.chunks(BATCH_SIZE) {
+        for chunk in batches(&lengths) {
             let batch: Vec<&Encoding> = chunk.iter().map(|&i| &encodings[i]).collect();
             for (&i, embedding) in chunk.iter().zip(self.forward(&batch)?) {
                 results[i] = Some(embedding);
@@ -235,6 +240,32 @@ impl SimpleBackend for PretransposedLinears {
     }
 }
 
+/// Group text indices into batches: sorted by length, a batch holds at most
+/// [`BATCH_SIZE`] texts and is closed before padding would make it more than
+/// [`MAX_PADDING_RATIO`] times the tokens it really has.
+fn batches(lengths: &[usize]) -> Vec<Vec<usize>> {
+    let mut order: Vec<usize> = (0..lengths.len()).collect();
+    order.sort_by_key(|&i| lengths[i]);
+    let mut out: Vec<Vec<usize>> = Vec::new();
+    let mut current: Vec<usize> = Vec::new();
+    let mut tokens = 0usize;
+    for i in order {
+        let len = lengths[i];
+        let padded = (current.len() + 1) * len;
+        let too_wasteful = padded as f64 > MAX_PADDING_RATIO * (tokens + len) as f64;
+        if !current.is_empty() && (current.len() == BATCH_SIZE || too_wasteful) {
+            out.push(std::mem::take(&mut current));
+            tokens = 0;
+        }
+        current.push(i);
+        tokens += len;
+    }
+    if !current.is_empty() {
+        out.push(current);
+    }
+    out
+}
+
 /// Mean of the token vectors whose mask is 1, scaled to unit length.
 fn mean_pool_normalized(tokens: &[f32], mask: &[u32], dim: usize) -> Result<Vec<f32>, EmbedError> {
     let mut sum = vec![0f64; dim];
@@ -247,7 +278,12 @@ fn mean_pool_normalized(tokens: &[f32], mask: &[u32], dim: usize) -> Result<Vec<
     }
     let count = count.max(1) as f64;
     let mean: Vec<f32> = sum.iter().map(|s| (s / count) as f32).collect();
-    let norm = mean.iter().map(|x| x * x).sum::<f32>().sqrt().max(NORM_FLOOR);
+    let norm = mean
+        .iter()
+        .map(|x| x * x)
+        .sum::<f32>()
+        .sqrt()
+        .max(NORM_FLOOR);
     let vector: Vec<f32> = mean.iter().map(|x| x / norm).collect();
     if vector.iter().all(|x| x.is_finite()) {
         Ok(vector)
@@ -300,7 +336,27 @@ mod tests {
     fn pooling_ignores_masked_tokens_and_normalises() {
         let tokens = [3.0, 0.0, 3.0, 8.0, 100.0, -100.0];
         let v = mean_pool_normalized(&tokens, &[1, 1, 0], 2).unwrap();
-        assert!((v[0] - 0.6).abs() < 1e-6 && (v[1] - 0.8).abs() < 1e-6, "{v:?}");
+        assert!(
+            (v[0] - 0.6).abs() < 1e-6 && (v[1] - 0.8).abs() < 1e-6,
+            "{v:?}"
+        );
+    }
+
+    #[test]
+    fn batches_group_similar_lengths_and_keep_every_index() {
+        let lengths = [24, 2, 256, 26, 9, 11, 17, 18];
+        let groups = batches(&lengths);
+        let mut all: Vec<usize> = groups.concat();
+        all.sort_unstable();
+        assert_eq!(all, (0..lengths.len()).collect::<Vec<_>>());
+        for g in &groups {
+            let max = g.iter().map(|&i| lengths[i]).max().unwrap();
+            let sum: usize = g.iter().map(|&i| lengths[i]).sum();
+            assert!(g.len() == 1 || (g.len() * max) as f64 <= MAX_PADDING_RATIO * sum as f64);
+        }
+        assert!(groups.iter().any(|g| g == &vec![2]), "{groups:?}");
+        assert_eq!(batches(&[10; 40]).len(), 3);
+        assert!(batches(&[]).is_empty());
     }
 
     #[test]

@@ -2,7 +2,8 @@
 //! drones start at rest on a square grid 0.5 m apart at z = 0.1 m; each
 //! follows its start + (1, 0, 1) m along a straight ramp over the first 4 s
 //! (the ramp's velocity given as feed-forward, as in the reference traces),
-//! then holds; pyb physics at 240 Hz, DSL PID at 48 Hz, no obstacles. The
+//! then holds; pyb physics (dyn on request) at 240 Hz, DSL PID at 48 Hz, no
+//! obstacles. The
 //! drones are independent, so they are split into chunks flown in parallel
 //! across cores for the whole flight. The only place in `sim` that reads a
 //! clock (it measures itself); the flight is allocation-free.
@@ -64,16 +65,24 @@ pub fn target_at(start: &Vector3<f64>, k: u64) -> PidTarget {
     }
 }
 
-fn fly(chunk: &mut [(Vector3<f64>, PeerFlight)], ctrl_steps: u64) {
-    for (start, flight) in chunk.iter_mut() {
-        for k in 0..ctrl_steps {
-            flight.control_step(&target_at(start, k));
+/// Fly a chunk of drones in lockstep: drones are independent, so stepping
+/// them side by side lets the CPU overlap one drone's arithmetic with the
+/// next one's (one drone alone is a chain of dependent operations).
+fn fly(chunk: &mut [(Vector3<f64>, PeerFlight)], ctrl_steps: u64, substeps: u32) {
+    for k in 0..ctrl_steps {
+        for (start, flight) in chunk.iter_mut() {
+            flight.command(&target_at(start, k));
+        }
+        for _ in 0..substeps {
+            for (_, flight) in chunk.iter_mut() {
+                flight.physics_step();
+            }
         }
     }
 }
 
 /// Fly the manoeuvre with `drones` drones for `seconds` and time it.
-pub fn run(drones: usize, seconds: f64) -> BenchReport {
+pub fn run(drones: usize, seconds: f64, physics: Physics) -> BenchReport {
     let params = Cf2x::default();
     let substeps = PHYSICS_HZ / CTRL_HZ;
     let ctrl_steps = (seconds.max(0.0) * f64::from(CTRL_HZ)).round() as u64;
@@ -84,7 +93,7 @@ pub fn run(drones: usize, seconds: f64) -> BenchReport {
                 start,
                 PeerFlight::new(
                     params,
-                    Physics::Pyb,
+                    physics,
                     DroneState::at_rest(start),
                     PHYSICS_HZ,
                     substeps,
@@ -97,7 +106,9 @@ pub fn run(drones: usize, seconds: f64) -> BenchReport {
     // Start the pool before the clock.
     rayon::broadcast(|_| ());
     let t0 = Instant::now();
-    fleet.par_chunks_mut(chunk).for_each(|c| fly(c, ctrl_steps));
+    fleet
+        .par_chunks_mut(chunk)
+        .for_each(|c| fly(c, ctrl_steps, substeps));
     let wall_s = t0.elapsed().as_secs_f64().max(1e-9);
     let final_error_m = fleet
         .iter()
@@ -111,7 +122,10 @@ pub fn run(drones: usize, seconds: f64) -> BenchReport {
     BenchReport {
         drones,
         seconds: sim_s,
-        physics: "pyb",
+        physics: match physics {
+            Physics::Pyb => "pyb",
+            Physics::Dyn => "dyn",
+        },
         physics_hz: PHYSICS_HZ,
         ctrl_hz: CTRL_HZ,
         threads: threads.min(drones.max(1)),
@@ -136,7 +150,7 @@ mod tests {
 
     #[test]
     fn the_manoeuvre_ends_on_target() {
-        let r = run(4, 8.0);
+        let r = run(4, 8.0, Physics::Pyb);
         assert_eq!(r.physics_steps, 8 * 240);
         assert!(r.final_error_m < 0.05, "{}", r.final_error_m);
     }

@@ -12,6 +12,8 @@ use super::quadrotor::{Cf2x, DroneState, Physics, Quadrotor};
 pub struct PeerFlight {
     pub model: Quadrotor,
     pub pid: DslPid,
+    /// The command being held.
+    pub rpm: [f64; 4],
     substeps: u32,
     dt_s: f64,
     ctrl_dt_s: f64,
@@ -32,29 +34,31 @@ impl PeerFlight {
         PeerFlight {
             model: Quadrotor::new(params, physics, state),
             pid: DslPid::new(&params),
+            rpm: [0.0; 4],
             substeps,
             dt_s,
             ctrl_dt_s: dt_s * f64::from(substeps),
         }
     }
 
-    /// The controller's command for `target` from the current state.
-    pub fn command(&mut self, target: &PidTarget) -> [f64; 4] {
+    /// The controller's command for `target` from the current state, held
+    /// from now on.
+    pub fn command(&mut self, target: &PidTarget) {
         let state = *self.model.state();
-        self.pid.compute(self.ctrl_dt_s, &state, target)
+        self.rpm = self.pid.compute(self.ctrl_dt_s, &state, target);
     }
 
-    /// Hold `rpm` for one control step's physics sub-steps.
-    pub fn apply(&mut self, rpm: &[f64; 4]) {
-        for _ in 0..self.substeps {
-            self.model.step(rpm, self.dt_s);
-        }
+    /// One physics sub-step with the held command.
+    pub fn physics_step(&mut self) {
+        self.model.step(&self.rpm, self.dt_s);
     }
 
-    /// One control step: command, then hold it.
+    /// One control step: command, then hold it for the sub-steps.
     pub fn control_step(&mut self, target: &PidTarget) {
-        let rpm = self.command(target);
-        self.apply(&rpm);
+        self.command(target);
+        for _ in 0..self.substeps {
+            self.physics_step();
+        }
     }
 
     pub fn state(&self) -> &DroneState {

@@ -57,6 +57,8 @@ pub struct DslPid {
     integral_rpy_e: Vector3<f64>,
     last_rpy: Vector3<f64>,
     wrap_rate_error: bool,
+    /// (yaw, cos yaw, sin yaw) of the last target yaw.
+    yaw_cache: (f64, f64, f64),
 }
 
 impl DslPid {
@@ -69,6 +71,7 @@ impl DslPid {
             integral_rpy_e: Vector3::zeros(),
             last_rpy: Vector3::zeros(),
             wrap_rate_error: false,
+            yaw_cache: (0.0, 1.0, 0.0),
         }
     }
 
@@ -101,13 +104,13 @@ impl DslPid {
             + I_FOR.component_mul(&self.integral_pos_e)
             + D_FOR.component_mul(&vel_e)
             + Vector3::new(0.0, 0.0, self.weight_n);
-        let (thrust_pwm, target_euler) = self.thrust_and_attitude(&r, &thrust_w, target.rpy_rad.z);
+        let (thrust_pwm, target_rot) = self.thrust_and_attitude(&r, &thrust_w, target.rpy_rad.z);
         self.attitude(
             dt_s,
             state,
             &r,
             thrust_pwm,
-            &target_euler,
+            &target_rot,
             &target.rpy_rates_radps,
         )
     }
@@ -127,24 +130,20 @@ impl DslPid {
         let thrust_z = P_FOR.z * e_z + I_FOR.z * self.integral_pos_e.z - D_FOR.z * state.vel_mps.z
             + self.weight_n;
         let thrust_w = Vector3::new(0.0, 0.0, thrust_z);
-        let (thrust_pwm, target_euler) = self.thrust_and_attitude(&r, &thrust_w, yaw_rad);
-        self.attitude(
-            dt_s,
-            state,
-            &r,
-            thrust_pwm,
-            &target_euler,
-            &Vector3::zeros(),
-        )
+        let (thrust_pwm, target_rot) = self.thrust_and_attitude(&r, &thrust_w, yaw_rad);
+        self.attitude(dt_s, state, &r, thrust_pwm, &target_rot, &Vector3::zeros())
     }
 
-    /// The collective thrust (as PWM) and the target Euler angles ('XYZ').
+    /// The collective thrust (as PWM) and the target rotation. The peer turns
+    /// this matrix into scipy 'XYZ' Euler angles and back; away from gimbal
+    /// lock (pitch ±90°: a horizontal thrust request) that round trip is the
+    /// identity to rounding (~1e-16, see the test), so the matrix is used as is.
     fn thrust_and_attitude(
-        &self,
+        &mut self,
         r: &Matrix3<f64>,
         thrust_w: &Vector3<f64>,
         yaw: f64,
-    ) -> (f64, Vector3<f64>) {
+    ) -> (f64, Matrix3<f64>) {
         let scalar = thrust_w.dot(&r.column(2)).max(0.0);
         let thrust_pwm = ((scalar / (4.0 * self.kf)).sqrt() - PWM2RPM_CONST) / PWM2RPM_SCALE;
         // The peer divides by these norms unguarded; a zero or horizontal
@@ -155,7 +154,10 @@ impl DslPid {
         } else {
             Vector3::z()
         };
-        let x_c = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+        if yaw != self.yaw_cache.0 {
+            self.yaw_cache = (yaw, yaw.cos(), yaw.sin());
+        }
+        let x_c = Vector3::new(self.yaw_cache.1, self.yaw_cache.2, 0.0);
         let y_raw = z_ax.cross(&x_c);
         let yn = y_raw.norm();
         let (z_ax, y_ax) = if yn > 1e-12 {
@@ -164,8 +166,7 @@ impl DslPid {
             (Vector3::z(), Vector3::z().cross(&x_c))
         };
         let x_ax = y_ax.cross(&z_ax);
-        let m = Matrix3::from_columns(&[x_ax, y_ax, z_ax]);
-        (thrust_pwm, euler_xyz_from_matrix(&m))
+        (thrust_pwm, Matrix3::from_columns(&[x_ax, y_ax, z_ax]))
     }
 
     fn attitude(
@@ -174,13 +175,18 @@ impl DslPid {
         state: &DroneState,
         r: &Matrix3<f64>,
         thrust_pwm: f64,
-        target_euler: &Vector3<f64>,
+        rt: &Matrix3<f64>,
         target_rates: &Vector3<f64>,
     ) -> [f64; 4] {
         let cur_rpy = state.rpy_rad();
-        let rt = matrix_from_euler_xyz(target_euler);
-        let e = rt.transpose() * r - r.transpose() * rt;
-        let rot_e = Vector3::new(e[(2, 1)], e[(0, 2)], e[(1, 0)]);
+        // Rtᵀ·R − Rᵀ·Rt = A − Aᵀ with A = Rtᵀ·R (bitwise: the same products in
+        // the same order), read off as the vee of the skew matrix.
+        let a = rt.transpose() * r;
+        let rot_e = Vector3::new(
+            a[(2, 1)] - a[(1, 2)],
+            a[(0, 2)] - a[(2, 0)],
+            a[(1, 0)] - a[(0, 1)],
+        );
         let mut d_rpy = cur_rpy - self.last_rpy;
         if self.wrap_rate_error {
             d_rpy = d_rpy.map(wrap_pi);
@@ -256,6 +262,19 @@ mod tests {
         let rpm = pid.compute(1.0 / 48.0, &s, &PidTarget::hold(s.pos_m, 0.0));
         for r in rpm {
             assert!((r - model.hover_rpm()).abs() < 1e-6, "{r}");
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        /// Thrust requests up to 55° from vertical.
+        fn the_peers_euler_round_trip_is_the_identity(
+            x in -1.0f64..1.0, y in -1.0f64..1.0, z in 1.0f64..5.0, yaw in -3.1f64..3.1,
+        ) {
+            let mut pid = DslPid::new(&Cf2x::default());
+            let (_, m) = pid.thrust_and_attitude(&Matrix3::identity(), &Vector3::new(x, y, z), yaw);
+            let round = matrix_from_euler_xyz(&euler_xyz_from_matrix(&m));
+            proptest::prop_assert!((round - m).norm() < 1e-14);
         }
     }
 

@@ -192,12 +192,35 @@ pub fn bullet_dq(omega: &Vector3<f64>, dt_s: f64) -> Quaternion<f64> {
     if angle * dt_s > 0.25 * std::f64::consts::PI {
         angle = 0.25 * std::f64::consts::PI / dt_s;
     }
+    let half = angle * dt_s * 0.5;
+    let (sin_half, cos_half) = small_sin_cos(half);
     let axis = if angle < 0.001 {
         omega * (0.5 * dt_s - (dt_s * dt_s * dt_s) * 0.020833333333 * angle * angle)
     } else {
-        omega * ((0.5 * angle * dt_s).sin() / angle)
+        omega * (sin_half / angle)
     };
-    Quaternion::new((angle * dt_s * 0.5).cos(), axis.x, axis.y, axis.z)
+    Quaternion::new(cos_half, axis.x, axis.y, axis.z)
+}
+
+/// sin and cos, by their Taylor series for |x| < 0.02 (the usual half-angle
+/// of a physics step; the first omitted terms are below 1e-20 there, so the
+/// result is the library's to the last bit or one ulp), else the library's.
+#[inline]
+pub fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() < 0.02 {
+        const S3: f64 = 1.0 / 6.0;
+        const S5: f64 = 1.0 / 20.0;
+        const S7: f64 = 1.0 / 42.0;
+        const C4: f64 = 1.0 / 12.0;
+        const C6: f64 = 1.0 / 30.0;
+        const C8: f64 = 1.0 / 56.0;
+        let x2 = x * x;
+        let s = x * (1.0 - x2 * S3 * (1.0 - x2 * S5 * (1.0 - x2 * S7)));
+        let c = 1.0 - x2 * 0.5 * (1.0 - x2 * C4 * (1.0 - x2 * C6 * (1.0 - x2 * C8)));
+        (s, c)
+    } else {
+        x.sin_cos()
+    }
 }
 
 /// The quadrotor: state, hidden state, constants. One [`Quadrotor::step`] is
@@ -207,8 +230,9 @@ pub struct Quadrotor {
     params: Cf2x,
     physics: Physics,
     state: DroneState,
-    /// pyb: R(q_prev), the orientation at the start of the previous sub-step.
-    r_prev: Matrix3<f64>,
+    /// pyb: R(q_prev)·e_z, the body z axis at the start of the previous
+    /// sub-step (the thrust direction Bullet applies).
+    z_prev: Vector3<f64>,
     /// dyn: the body rates the peer integrates (its `rpy_rates`).
     omega_body: Vector3<f64>,
     inv_inertia: Vector3<f64>,
@@ -224,7 +248,7 @@ impl Quadrotor {
             params,
             physics,
             state,
-            r_prev: r,
+            z_prev: r.column(2).into_owned(),
             omega_body: r.transpose() * state.ang_vel_radps,
             inv_inertia: params.inertia_kgm2.map(|v| 1.0 / v),
             max_rpm: params.max_rpm(),
@@ -239,7 +263,7 @@ impl Quadrotor {
         if physics == Physics::Pyb {
             let dq = bullet_dq(&state.ang_vel_radps, dt_s);
             let q_prev = dq.conjugate() * state.quat.quaternion();
-            model.r_prev = rotation(&q_prev);
+            model.z_prev = rotation(&q_prev).column(2).into_owned();
         }
         model
     }
@@ -308,7 +332,7 @@ impl Quadrotor {
         let k = BULLET_DAMPING;
         let r = self.state.rotation();
         let rt = r.transpose();
-        let thrust_dir_w = self.r_prev.column(2).into_owned();
+        let thrust_dir_w = self.z_prev;
         let mut sum_f = 0.0;
         let mut arm_sum = Vector3::zeros();
         for (rpm2_i, arm) in rpm2.iter().zip(PROP_ARMS_M.iter()) {
@@ -331,8 +355,9 @@ impl Quadrotor {
         s.ang_vel_radps += r * w_dot_b * dt;
         s.pos_m += s.vel_mps * dt;
         let q_new = bullet_dq(&s.ang_vel_radps, dt) * s.quat.quaternion();
-        s.quat = UnitQuaternion::new_normalize(q_new);
-        self.r_prev = r;
+        // Normalised with one division (Bullet divides by the norm: ≤ 1 ulp apart).
+        s.quat = UnitQuaternion::new_unchecked(q_new * (1.0 / q_new.norm()));
+        self.z_prev = r.column(2).into_owned();
     }
 
     /// The floor at z = 0: a drone that reaches it moving down stops there,
@@ -350,7 +375,7 @@ impl Quadrotor {
             s.ang_vel_radps = Vector3::zeros();
             s.quat = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
             self.omega_body = Vector3::zeros();
-            self.r_prev = s.rotation();
+            self.z_prev = Vector3::z();
         }
     }
 }
@@ -364,7 +389,7 @@ fn integrate_body(q: &Quaternion<f64>, w: &Vector3<f64>, dt: f64) -> Quaternion<
     }
     let (p, qq, r) = (w.x, w.y, w.z);
     let theta = n * dt / 2.0;
-    let (sn, c) = theta.sin_cos();
+    let (sn, c) = small_sin_cos(theta);
     let s = 2.0 / n * 0.5 * sn;
     let (x, y, z, qw) = (q.i, q.j, q.k, q.w);
     Quaternion::new(
@@ -390,6 +415,16 @@ mod tests {
                 m.step(&[h; 4], 1.0 / 240.0);
             }
             assert!((m.state().pos_m - start).norm() < 1e-9, "{physics:?}");
+        }
+    }
+
+    #[test]
+    fn small_sin_cos_matches_the_library() {
+        for i in -400..=400 {
+            let x = i as f64 * 5e-5 + 1e-7;
+            let (s, c) = small_sin_cos(x);
+            assert!((s - x.sin()).abs() <= 2.0 * f64::EPSILON * x.abs(), "{x}");
+            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "{x}");
         }
     }
 

@@ -1,0 +1,299 @@
+//! Tests of a whole control tick: drones that sit exactly on their targets
+//! fly the controller through free space and around obstacles.
+
+use super::*;
+use crate::control::AgentState;
+use crate::params::ObstacleKind;
+
+const HARD: ImpedanceParams = ImpedanceParams {
+    mass: 1.2,
+    stiffness: 8.5,
+    damping: 4.0,
+    force: 0.55,
+    separation: 0.35,
+};
+const SOFT: ImpedanceParams = ImpedanceParams {
+    mass: 5.0,
+    stiffness: 0.5,
+    damping: 1.5,
+    force: 0.3,
+    separation: 0.7,
+};
+
+fn arena() -> Arena {
+    Arena {
+        min: [-2.0, -2.0],
+        max: [2.0, 2.0],
+        ceiling: 2.5,
+    }
+}
+
+fn agent(p: Vector3<f64>) -> AgentState {
+    AgentState {
+        pos_m: p,
+        vel_mps: Vector3::zeros(),
+    }
+}
+
+/// Fly with drones that sit exactly on their targets; returns the
+/// outputs of every tick.
+fn fly(
+    params: ImpedanceParams,
+    n: usize,
+    obstacles: &[ObstacleView],
+    ticks: usize,
+) -> Vec<TickOutput> {
+    let start = Vector2::new(-1.5, 0.0);
+    let mut ctl = SwarmController::new(params, n, ControlConfig::default(), start, 1.0).unwrap();
+    let a = arena();
+    let mut pos: Vec<Vector3<f64>> = ctl
+        .start_positions(&a)
+        .into_iter()
+        .map(|p| Vector3::new(p.x, p.y, 1.0))
+        .collect();
+    let mut out = TickOutput::default();
+    let mut all = Vec::new();
+    for k in 0..ticks {
+        let followers: Vec<AgentState> = pos[1..].iter().map(|p| agent(*p)).collect();
+        let inp = TickInput {
+            t_s: k as f64 / 48.0,
+            dt_s: 1.0 / 48.0,
+            leader: agent(pos[0]),
+            followers: &followers,
+            goal_m: Vector2::new(1.5, 0.0),
+            obstacles,
+            arena: &a,
+        };
+        ctl.tick(&inp, &mut out);
+        pos.copy_from_slice(&out.targets_m);
+        all.push(out.clone());
+    }
+    all
+}
+
+#[test]
+fn free_flight_reaches_the_goal_in_formation() {
+    let outs = fly(HARD, 3, &[], 48 * 15);
+    let last = outs.last().unwrap();
+    assert!((last.targets_m[0].xy() - Vector2::new(1.5, 0.0)).norm() < 0.05);
+    let ctl =
+        SwarmController::new(HARD, 3, ControlConfig::default(), Vector2::zeros(), 1.0).unwrap();
+    for (t, o) in last.targets_m[1..].iter().zip(ctl.slot_offsets()) {
+        let want = last.targets_m[0].xy() + o;
+        assert!(
+            (t.xy() - want).norm() < 0.05,
+            "follower off its slot: {t:?} vs {want:?}"
+        );
+        assert!((t.z - 1.0).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn the_parameters_drive_the_flight() {
+    // Soft links trail more and the swarm flies slower.
+    let peak = |outs: &[TickOutput]| {
+        outs.iter()
+            .flat_map(|o| o.ref_vel_mps[1..].iter().map(|v| v.norm()))
+            .fold(0.0, f64::max)
+    };
+    let stretch = |outs: &[TickOutput]| {
+        outs.iter()
+            .flat_map(|o| o.stretch_m.iter().copied())
+            .fold(0.0, f64::max)
+    };
+    let hard = fly(HARD, 2, &[], 48 * 6);
+    let soft = fly(SOFT, 2, &[], 48 * 6);
+    assert!(
+        peak(&hard) > 1.3 * peak(&soft),
+        "{} vs {}",
+        peak(&hard),
+        peak(&soft)
+    );
+    assert!(
+        stretch(&soft) > 2.0 * stretch(&hard),
+        "{} vs {}",
+        stretch(&soft),
+        stretch(&hard)
+    );
+    // Separation sets the formation radius.
+    let wide = SwarmController::new(
+        ImpedanceParams {
+            separation: 0.5,
+            ..HARD
+        },
+        2,
+        ControlConfig::default(),
+        Vector2::zeros(),
+        1.0,
+    )
+    .unwrap();
+    assert!((wide.slot_offsets()[0].norm() - 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn targets_keep_clear_of_obstacles() {
+    let cfg = ControlConfig::default();
+    let obstacles = [
+        ObstacleView {
+            pos_m: Vector2::new(0.0, 0.05),
+            vel_mps: Vector2::zeros(),
+            radius_m: 0.25,
+            kind: ObstacleKind::Soft,
+        },
+        ObstacleView {
+            pos_m: Vector2::new(0.9, -0.3),
+            vel_mps: Vector2::zeros(),
+            radius_m: 0.1,
+            kind: ObstacleKind::Hard,
+        },
+    ];
+    let outs = fly(HARD, 4, &obstacles, 48 * 20);
+    for o in &outs {
+        for t in &o.targets_m {
+            for ob in &obstacles {
+                let clear = (t.xy() - ob.pos_m).norm() - ob.radius_m;
+                assert!(
+                    clear >= cfg.clearance_m(ob.kind) - 1e-6,
+                    "{t:?} within {clear} of {ob:?}"
+                );
+            }
+        }
+    }
+    assert!((outs.last().unwrap().targets_m[0].xy() - Vector2::new(1.5, 0.0)).norm() < 0.1);
+    assert!(
+        outs.iter()
+            .any(|o| o.deflection_m.iter().any(|d| *d > 0.01)),
+        "obstacle links engaged"
+    );
+}
+
+#[test]
+fn bad_input_never_produces_nan() {
+    let a = arena();
+    let mut ctl = SwarmController::new(
+        SOFT,
+        2,
+        ControlConfig::default(),
+        Vector2::new(-1.0, 0.0),
+        1.0,
+    )
+    .unwrap();
+    let nan = Vector3::repeat(f64::NAN);
+    let followers = [agent(nan), agent(Vector3::new(-1.0, 0.7, 1.0))];
+    let mut out = TickOutput::default();
+    for (k, dt) in [1.0 / 48.0, f64::NAN, 0.0, 1.0 / 48.0, -1.0]
+        .into_iter()
+        .enumerate()
+    {
+        let inp = TickInput {
+            t_s: k as f64 / 48.0,
+            dt_s: dt,
+            leader: agent(nan),
+            followers: &followers[..1], // one follower missing
+            goal_m: Vector2::new(f64::NAN, 0.0),
+            obstacles: &[],
+            arena: &a,
+        };
+        ctl.tick(&inp, &mut out);
+        assert_eq!(out.targets_m.len(), 3);
+        assert_eq!(out.fresh, dt.is_finite() && dt > 0.0);
+        assert!(out
+            .targets_m
+            .iter()
+            .chain(&out.ref_vel_mps)
+            .all(|v| v.iter().all(|x| x.is_finite())));
+    }
+    let bad = ImpedanceParams {
+        stiffness: 0.0,
+        ..SOFT
+    };
+    assert!(SwarmController::new(bad, 2, ControlConfig::default(), Vector2::zeros(), 1.0).is_err());
+}
+
+#[test]
+fn tick_reuses_its_buffers() {
+    let a = arena();
+    let mut ctl =
+        SwarmController::new(HARD, 8, ControlConfig::default(), Vector2::zeros(), 1.0).unwrap();
+    let followers = vec![agent(Vector3::new(0.0, 0.0, 1.0)); 8];
+    let mut out = TickOutput::default();
+    let inp = |k: usize| TickInput {
+        t_s: k as f64 / 48.0,
+        dt_s: 1.0 / 48.0,
+        leader: agent(Vector3::new(0.0, 0.0, 1.0)),
+        followers: &followers,
+        goal_m: Vector2::new(1.0, 1.0),
+        obstacles: &[],
+        arena: &a,
+    };
+    ctl.tick(&inp(0), &mut out);
+    let ptr = out.targets_m.as_ptr();
+    for k in 1..20 {
+        ctl.tick(&inp(k), &mut out);
+    }
+    assert_eq!(ptr, out.targets_m.as_ptr());
+}
+
+mod whole_box {
+    use super::*;
+    use crate::params::{Range, HARD_RANGES, SOFT_RANGES};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+
+        /// With the nonlinear parts included (end stop, speed caps, the
+        /// leader waiting), every Table 1 parameter set of either kind at
+        /// 24, 48 or 240 Hz keeps the links bounded, and the stretch decays
+        /// once the leader has arrived.
+        #[test]
+        fn links_stay_bounded_and_settle(
+            hard in any::<bool>(),
+            u in prop::array::uniform5(0.0f64..=1.0),
+            hz in prop::sample::select(vec![24.0, 48.0, 240.0]),
+        ) {
+            let r = if hard { HARD_RANGES } else { SOFT_RANGES };
+            let at = |x: Range, u: f64| x.min + u * (x.max - x.min);
+            let p = ImpedanceParams {
+                mass: at(r.mass, u[0]),
+                stiffness: at(r.stiffness, u[1]),
+                damping: at(r.damping, u[2]),
+                force: at(r.force, u[3]),
+                separation: at(r.separation, u[4]),
+            };
+            let a = arena();
+            let start = Vector2::new(-1.5, 0.0);
+            let mut ctl = SwarmController::new(p, 2, ControlConfig::default(), start, 1.0).unwrap();
+            let mut pos: Vec<Vector3<f64>> =
+                ctl.start_positions(&a).into_iter().map(|q| Vector3::new(q.x, q.y, 1.0)).collect();
+            let mut out = TickOutput::default();
+            let (mut peak, mut arrived, mut at_arrival) = (0.0f64, false, 0.0);
+            let ticks = (60.0 * hz) as usize;
+            for k in 0..ticks {
+                let followers: Vec<AgentState> = pos[1..].iter().map(|q| agent(*q)).collect();
+                let inp = TickInput {
+                    t_s: k as f64 / hz,
+                    dt_s: 1.0 / hz,
+                    leader: agent(pos[0]),
+                    followers: &followers,
+                    goal_m: Vector2::new(1.5, 0.0),
+                    obstacles: &[],
+                    arena: &a,
+                };
+                ctl.tick(&inp, &mut out);
+                pos.copy_from_slice(&out.targets_m);
+                let s = out.stretch_m.iter().copied().fold(0.0, f64::max);
+                prop_assert!(s.is_finite());
+                peak = peak.max(s);
+                if !arrived && (pos[0].xy() - Vector2::new(1.5, 0.0)).norm() < 0.01 {
+                    arrived = true;
+                    at_arrival = s.max(1e-3);
+                }
+            }
+            let end = out.stretch_m.iter().copied().fold(0.0, f64::max);
+            prop_assert!(peak <= ControlConfig::default().max_stretch_m + 0.5, "peak stretch {peak}");
+            prop_assert!(arrived, "leader never arrived");
+            prop_assert!(end < 0.5 * at_arrival.max(0.1), "stretch {end} did not decay from {at_arrival}");
+        }
+    }
+}
