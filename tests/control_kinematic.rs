@@ -25,6 +25,8 @@ const DRONE_MAX_SPEED_MPS: f64 = 1.5;
 const MAX_MISSION_S: f64 = 90.0;
 const HUMAN_RADIUS_M: f64 = 0.25;
 const STAND_RADIUS_M: f64 = 0.10;
+/// "Near a person": within the controller's inner slow-down distance.
+const NEAR_PERSON_M: f64 = 0.6;
 
 const HARD: ImpedanceParams = ImpedanceParams {
     mass: 1.2,
@@ -53,7 +55,7 @@ struct Flight {
     min_drone_gap_m: f64,
     peak_leader_mps: f64,
     peak_follower_mps: f64,
-    /// Peak speed of any drone while within 0.5 m of a person's body.
+    /// Peak speed of any drone while within `NEAR_PERSON_M` of a person's body.
     peak_near_soft_mps: f64,
     stalls: u32,
 }
@@ -169,7 +171,7 @@ fn fly(scene: &Scene, params: ImpedanceParams) -> Flight {
                     ObstacleKind::Hard => f.min_clear_hard_m = f.min_clear_hard_m.min(clear),
                     ObstacleKind::Soft => {
                         f.min_clear_soft_m = f.min_clear_soft_m.min(clear);
-                        if clear < 0.5 {
+                        if clear < NEAR_PERSON_M {
                             f.peak_near_soft_mps = f.peak_near_soft_mps.max(speed);
                         }
                     }
@@ -404,7 +406,8 @@ fn try_random_layout(rng: &mut StdRng, seed: u64, followers: u32) -> Scene {
     // A keep-out circle may close on at most one of two opposite walls.
     let walls_ok = |p: Vector2<f64>, k: f64| {
         let gw = wall_gaps(p, k);
-        !(gw[0] < GAP && gw[1] < GAP) && !(gw[2] < GAP && gw[3] < GAP)
+        let open = |a: f64, b: f64| a >= GAP || b >= GAP;
+        open(gw[0], gw[1]) && open(gw[2], gw[3])
     };
     let mut placed: Vec<(Vector2<f64>, Option<Vector2<f64>>, ObstacleKind)> = Vec::new();
     let count = rng.random_range(1..=4);
@@ -609,7 +612,7 @@ fn random_layouts_are_flown_safely() {
         .iter()
         .map(|(_, f, _)| f.peak_near_soft_mps)
         .fold(0.0, f64::max);
-    eprintln!("random layouts: peak speed of any drone within 0.5 m of a person {near:.2} m/s");
+    eprintln!("random layouts: peak speed of any drone within {NEAR_PERSON_M} m of a person {near:.2} m/s");
     eprintln!(
         "random layouts: {ok}/{} flights ok; obstacles per layout (0..4): {:?}; min clearance hard {:.3} m, soft {:.3} m, drones {:.3} m; peak follower {:.2} m/s; slowest {:.1} s; stalls {}",
         runs.len(),

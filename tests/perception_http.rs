@@ -480,3 +480,46 @@ async fn binary_exit_codes_0_2_3() {
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("unreachable"), "{err}");
 }
+
+// ---- retrieve --image: perception feeding retrieval ----
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn retrieve_image_carries_observed_and_gives_mixed_scenes_soft_params() {
+    let server = MockServer::start().await;
+    mount_models(&server).await;
+    mount_answers(
+        &server,
+        [
+            ("human", HUMANS_V1, "stop"),
+            ("stand", STANDS_COUNTING, "stop"),
+            ("gate", GATE_MOLMO2, "stop"),
+        ],
+    )
+    .await;
+    let url = format!("{}/v1", server.uri());
+    let dir = tempfile::tempdir().unwrap();
+    let img = write_image(dir.path(), "arena.jpg", 640, 480, ImageFormat::Jpeg);
+    let img = img.display().to_string();
+    let out = tokio::task::spawn_blocking(move || {
+        Command::new(env!("CARGO_BIN_EXE_impedancegpt"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["retrieve", "--image", &img, "--start", "-0.9,0", "--goal", "0.9,0"])
+            .args(["--vlm-url", &url, "--vlm-retries", "1", "--json"])
+            .env("IMPEDANCEGPT_VLM_API_KEY", KEY)
+            .output()
+            .unwrap()
+    })
+    .await
+    .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["observed"]["kind"], "mixed");
+    assert_eq!(v["observed"]["obstacles"].as_array().unwrap().len(), 3);
+    assert!(v["description"].as_str().unwrap().contains("mixed"));
+    // Humans and stands together: the safe, soft parameters.
+    let p = &v["params"];
+    assert!(p["mass"].as_f64().unwrap() >= 3.0, "{p}");
+    assert!(p["stiffness"].as_f64().unwrap() <= 0.9, "{p}");
+    assert!(!err.contains(KEY));
+}

@@ -5,6 +5,8 @@
 
 use crate::cli::GlobalArgs;
 use crate::commands::common::{load_retriever, Retriever};
+use crate::commands::describe::PerceptionFlags;
+use crate::perception;
 use crate::commands::retrieve::observed_json;
 use crate::commands::simulate::{choose_params_with, flight_json, write_outputs, Chosen};
 use crate::describe;
@@ -32,6 +34,9 @@ pub struct BatchArgs {
     /// At most this many jobs at once [default: the number of cores].
     #[arg(long, value_name = "J", value_parser = clap::value_parser!(u64).range(1..=4096))]
     pub jobs: Option<u64>,
+    /// How image jobs reach the VLM (as for `retrieve --image`).
+    #[command(flatten)]
+    pub perception: PerceptionFlags,
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -73,6 +78,12 @@ enum Job {
         text: Option<String>,
         #[serde(default)]
         scene: Option<PathBuf>,
+        #[serde(default)]
+        image: Option<PathBuf>,
+        #[serde(default)]
+        start: Option<[f64; 2]>,
+        #[serde(default)]
+        goal: Option<[f64; 2]>,
         #[serde(default)]
         top_k: Option<usize>,
     },
@@ -150,7 +161,7 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             pool.install(|| {
                 selected.par_iter().enumerate().for_each_with(tx, |tx, (slot, (i, v))| {
                     let id = job_id(v, *i);
-                    let line = match run_job(v, base, retriever, global) {
+                    let line = match run_job(v, base, retriever, global, &args.perception) {
                         Ok(result) => json!({ "id": id, "ok": true, "result": result }),
                         Err(e) => json!({ "id": id, "ok": false, "error": format!("{e:#}") }),
                     };
@@ -197,21 +208,38 @@ fn run_job(
     base: &Path,
     retriever: Option<&Retriever>,
     global: &GlobalArgs,
+    vlm: &PerceptionFlags,
 ) -> anyhow::Result<Value> {
     let job: Job = serde_json::from_value(v.clone()).map_err(|e| anyhow::anyhow!("bad job: {e}"))?;
     match job {
         Job::Retrieve {
-            text, scene, top_k, ..
+            text,
+            scene,
+            image,
+            start,
+            goal,
+            top_k,
+            ..
         } => {
             let r = retriever.ok_or_else(|| anyhow::anyhow!("no retriever loaded"))?;
-            let (query, observed) = match (text, scene) {
-                (Some(t), None) => (t, None),
-                (None, Some(s)) => {
+            let (query, observed) = match (text, scene, image) {
+                (Some(t), None, None) => (t, None),
+                (None, Some(s), None) => {
                     let scene = Scene::load(&resolve(base, &s))?;
                     let f = describe::features(&scene);
                     (describe::description(&f), Some(observed_json(&scene, &f)))
                 }
-                _ => anyhow::bail!("a retrieve job needs exactly one of `text` or `scene`"),
+                (None, None, Some(img)) => {
+                    let (Some(start), Some(goal)) = (start, goal) else {
+                        anyhow::bail!("an image job needs `start` and `goal` ([x, y] in metres)");
+                    };
+                    let opts = vlm.options(resolve(base, &img), start, goal)?;
+                    let p = perception::perceive(&opts).map_err(|e| e.into_cli())?;
+                    (p.description.clone(), Some(perception::observed_json(&p)))
+                }
+                _ => anyhow::bail!(
+                    "a retrieve job needs exactly one of `text`, `scene` or `image`"
+                ),
             };
             let res = r.query(&query, top_k.unwrap_or(3))?;
             let mut out = r.json(&query, &res);

@@ -3,6 +3,8 @@
 
 use crate::cli::GlobalArgs;
 use crate::commands::common::load_retriever;
+use crate::commands::describe::{parse_xy, PerceptionFlags};
+use crate::perception;
 use crate::describe;
 use crate::error;
 use crate::scene::Scene;
@@ -11,7 +13,7 @@ use serde_json::json;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
-#[command(group(ArgGroup::new("query").required(true).args(["text", "text_file", "scene"])))]
+#[command(group(ArgGroup::new("query").required(true).args(["text", "text_file", "scene", "image"])))]
 pub struct RetrieveArgs {
     /// The scene description to embed, e.g. "two humans before the gate".
     #[arg(long)]
@@ -23,6 +25,18 @@ pub struct RetrieveArgs {
     /// A scene file: its ground truth is described, then retrieved.
     #[arg(long, value_name = "S.json")]
     pub scene: Option<PathBuf>,
+    /// A top-down image of the arena: Molmo points at humans, stands and the
+    /// gate, the scene is built from the points, then described and retrieved.
+    #[arg(long, value_name = "IMG", requires_all = ["start", "goal"])]
+    pub image: Option<PathBuf>,
+    /// The swarm's start in arena metres (with --image).
+    #[arg(long, value_name = "X,Y", value_parser = parse_xy, allow_hyphen_values = true)]
+    pub start: Option<[f64; 2]>,
+    /// The goal in arena metres (with --image).
+    #[arg(long, value_name = "X,Y", value_parser = parse_xy, allow_hyphen_values = true)]
+    pub goal: Option<[f64; 2]>,
+    #[command(flatten)]
+    pub perception: PerceptionFlags,
     /// How many nearest scenarios to list.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub top_k: u64,
@@ -32,6 +46,7 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     let top_k = args.top_k as usize;
     // Validate cheap inputs before loading the model.
     let mut observed = None;
+    let mut preloaded = None;
     let queries: Vec<String> = if let Some(t) = &args.text {
         if t.trim().is_empty() {
             return Err(error::input(anyhow::anyhow!("--text: the query is empty")));
@@ -59,12 +74,27 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         let features = describe::features(&scene);
         observed = Some(observed_json(&scene, &features));
         vec![describe::description(&features)]
+    } else if let (Some(img), Some(start), Some(goal)) = (&args.image, args.start, args.goal) {
+        // Load the model first: a missing model should not cost a VLM round trip.
+        preloaded = Some(load_retriever(global)?);
+        let opts = args.perception.options(img.clone(), start, goal)?;
+        let p = perception::perceive(&opts).map_err(|e| e.into_cli())?;
+        if !global.quiet {
+            for w in &p.warnings {
+                eprintln!("warning: {w}");
+            }
+        }
+        observed = Some(perception::observed_json(&p));
+        vec![p.description.clone()]
     } else {
         return Err(error::input(anyhow::anyhow!(
-            "give one of --text, --text-file or --scene"
+            "give one of --text, --text-file, --scene or --image with --start and --goal"
         )));
     };
-    let retriever = load_retriever(global)?;
+    let retriever = match preloaded {
+        Some(r) => r,
+        None => load_retriever(global)?,
+    };
     for q in &queries {
         let r = retriever.query(q, top_k)?;
         if global.json {
