@@ -38,8 +38,8 @@ impl Default for MissionConfig {
     fn default() -> Self {
         MissionConfig {
             control_hz: 48.0,
-            takeoff_s: 2.0,
-            land_s: 2.0,
+            takeoff_s: 3.0,
+            land_s: 3.0,
             goal_tolerance_m: 0.1,
             cruise_timeout_s: 60.0,
             settle_timeout_s: 4.0,

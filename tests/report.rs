@@ -180,7 +180,9 @@ fn speeds_are_raw_maxima_per_role() {
     }
     let m = metrics(&scene("", false), &t, Some(0.98));
     assert!((m.max_speed_leader_mps - 2.0).abs() < EPS);
-    assert!((m.max_speed_followers_mps - 0.9).abs() < EPS);
+    // Horizontal speed: follower 1's vertical 0.9 m/s spike does not count,
+    // follower 2's (0.3, 0.4) does.
+    assert!((m.max_speed_followers_mps - 0.5).abs() < EPS);
     assert!(m.reached_goal);
     assert_eq!(m.time_to_goal_s, Some(0.98));
 }

@@ -63,7 +63,7 @@ fn side_positions(x: f64, s: Side) -> Vec<[f64; 2]> {
     match (s.n, s.spacing) {
         (0, _) => vec![],
         (1, _) => vec![[x, 0.25]],
-        // 0.6 m apart: below the 0.8 m threshold of a 4 m arena.
+        // 0.6 m apart: below the 1.2 m threshold of a 6 m arena.
         (_, Some(Spacing::Close)) => vec![[x, 0.35], [x, -0.25]],
         // ~1.36 m apart: above it.
         _ => vec![[x - 0.2, 0.75], [x + 0.2, -0.55]],
@@ -84,20 +84,22 @@ fn obstacle(kind: ObstacleKind, pos: [f64; 2]) -> Obstacle {
     }
 }
 
-/// The scene template every database scenario is flown in: a 4 × 4 m arena,
-/// start and goal on the x axis, a gate at x = 0.
+/// The scene template every database scenario is flown in: a 6 × 4 m arena
+/// (spacing threshold 1.2 m), start and goal on the x axis 1.7 m beyond the
+/// obstacle columns so that even the widest formation (c = 0.9 m) stands clear
+/// of a person at take-off and landing, a gate at x = 0.
 pub fn base_scene(name: &str) -> Scene {
     Scene {
         version: 1,
         name: name.to_string(),
         arena: Arena {
-            min: [-2.0, -2.0],
-            max: [2.0, 2.0],
+            min: [-3.0, -2.0],
+            max: [3.0, 2.0],
             ceiling: 2.5,
         },
         altitude: 1.0,
-        start: [-1.7, 0.0],
-        goal: [1.7, 0.0],
+        start: [-2.6, 0.0],
+        goal: [2.6, 0.0],
         goal_path: None,
         gate: Some(Gate {
             posts: [[0.0, 0.8], [0.0, -0.8]],
@@ -152,7 +154,7 @@ fn build(spec: &Spec) -> Design {
         }
     }
     if spec.moving_goal {
-        scene.goal_path = Some(vec![[0.0, 1.7, 0.0], [8.0, 1.5, -1.0]]);
+        scene.goal_path = Some(vec![[0.0, 2.6, 0.0], [8.0, 2.4, -1.0]]);
     }
     let features = describe::features(&scene);
     Design {

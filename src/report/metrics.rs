@@ -44,8 +44,9 @@ pub struct Metrics {
     pub min_clearance_soft_m: Option<f64>,
     /// Smallest centre distance between two airborne drones (None if < 2 drones).
     pub min_drone_distance_m: Option<f64>,
+    /// Largest horizontal speed of the leader (see [`super::horizontal_speed_mps`]).
     pub max_speed_leader_mps: f64,
-    /// Largest speed of any follower (0 when there are none).
+    /// Largest horizontal speed of any follower (0 when there are none).
     pub max_speed_followers_mps: f64,
     /// Mean obstacle-link deflection over the airborne samples with an
     /// active link (`deflection_m > 0`), all drones; 0 when no link formed.
@@ -67,7 +68,7 @@ pub fn metrics(scene: &Scene, traj: &Trajectory, goal_reached_at_s: Option<f64>)
         let leader = traj.role(d) == Role::Leader;
         for s in samples {
             let v = s.vel_mps;
-            let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let speed = super::horizontal_speed_mps(v);
             if speed.is_finite() {
                 if leader {
                     lead = lead.max(speed);

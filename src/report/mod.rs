@@ -79,3 +79,11 @@ pub(crate) fn ensure_font() -> Result<(), ReportError> {
         Err(ReportError::Font)
     }
 }
+
+/// The speed the metrics and plots report: the norm of the recorded velocity
+/// in the flight plane (x, y), raw — never smoothed or clipped. Take-off and
+/// landing are vertical and the same for every parameter set, so the vertical
+/// component would only hide how the swarm avoided its obstacles.
+pub fn horizontal_speed_mps(vel_mps: [f64; 3]) -> f64 {
+    vel_mps[0].hypot(vel_mps[1])
+}

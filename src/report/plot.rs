@@ -230,7 +230,7 @@ fn circle(c: (f64, f64), r: f64) -> Vec<(f64, f64)> {
 
 fn speed(s: &Sample) -> f64 {
     let v = s.vel_mps;
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    super::horizontal_speed_mps(v)
 }
 
 /// (chart area, legend area).
@@ -573,7 +573,7 @@ fn speeds<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .x_desc("time (s)")
-        .y_desc("speed (m/s)")
+        .y_desc("horizontal speed (m/s)")
         .label_style(font(14))
         .axis_desc_style(font(15))
         .bold_line_style(RGBColor(0xdd, 0xdd, 0xdd).stroke_width(1))
