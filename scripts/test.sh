@@ -4,4 +4,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo run --quiet -- model fetch
-cargo test --all-targets
+cargo test --all-targets --no-fail-fast

@@ -95,7 +95,7 @@ fn bad_scene_files_exit_2_naming_the_field() {
     for (edit, needle) in [
         (good.replace("\"radius\": 0.25", "\"radius\": -1"), "obstacles[0].radius"),
         (good.replace("\"altitude\"", "\"altitudes\""), "unknown field"),
-        (good.replace("[1.6, 0.1]", "[9.6, 0.1]"), "goal"),
+        (good.replace("[2.6, 0.1]", "[9.6, 0.1]"), "goal"),
         ("{ not json".to_string(), "not a valid scene"),
     ] {
         let p = dir.path().join("bad.json");
