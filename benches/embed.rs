@@ -60,6 +60,24 @@ fn bench(c: &mut Criterion) {
     c.bench_function("embed_many_8_reference", |b| {
         b.iter(|| black_box(embedder.embed_many(black_box(&refs)).unwrap()))
     });
+    c.bench_function("embed_8_reference_one_by_one", |b| {
+        b.iter(|| {
+            for t in &refs {
+                black_box(embedder.embed(black_box(t)).unwrap());
+            }
+        })
+    });
+    let short: Vec<&str> = refs.iter().copied().filter(|t| t.len() < 200).collect();
+    c.bench_function("embed_many_7_short_reference", |b| {
+        b.iter(|| black_box(embedder.embed_many(black_box(&short)).unwrap()))
+    });
+    c.bench_function("embed_7_short_reference_one_by_one", |b| {
+        b.iter(|| {
+            for t in &short {
+                black_box(embedder.embed(black_box(t)).unwrap());
+            }
+        })
+    });
 }
 
 /// CPU time of every thread of this process, in ns (sum of the first field

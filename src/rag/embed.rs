@@ -189,23 +189,36 @@ impl PretransposedLinears {
         if bytes.len() != out * inp * 4 {
             candle_core::bail!("{name}: {} bytes for shape ({out}, {inp})", bytes.len());
         }
-        let value = |o: usize, i: usize| {
-            let at = (o * inp + i) * 4;
-            f32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
-        };
-        // Blocked so reads and writes both stay in cache.
-        const BLOCK: usize = 32;
         let mut t = vec![0f32; out * inp];
-        for o0 in (0..out).step_by(BLOCK) {
-            for i0 in (0..inp).step_by(BLOCK) {
-                for i in i0..(i0 + BLOCK).min(inp) {
-                    for o in o0..(o0 + BLOCK).min(out) {
-                        t[i * out + o] = value(o, i);
-                    }
+        transpose_le_f32(bytes, out, inp, &mut t);
+        Tensor::from_vec(t, (inp, out), dev)?.t()
+    }
+}
+
+/// Write the row-major `(rows, cols)` little-endian f32 matrix in `bytes`
+/// into `t` as its `(cols, rows)` transpose. Goes through a 16x16 tile on the
+/// stack so both sides are touched a cache line at a time (~1 ns an element).
+fn transpose_le_f32(bytes: &[u8], rows: usize, cols: usize, t: &mut [f32]) {
+    const B: usize = 16;
+    let mut tile = [[0f32; B]; B];
+    for r0 in (0..rows).step_by(B) {
+        let nr = (rows - r0).min(B);
+        for c0 in (0..cols).step_by(B) {
+            let nc = (cols - c0).min(B);
+            for (r, tile_row) in tile.iter_mut().enumerate().take(nr) {
+                let start = ((r0 + r) * cols + c0) * 4;
+                let src = bytes[start..start + nc * 4].chunks_exact(4);
+                for (v, b) in tile_row.iter_mut().zip(src) {
+                    *v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                }
+            }
+            let out_rows = t[c0 * rows..].chunks_mut(rows).take(nc);
+            for (c, out_row) in out_rows.enumerate() {
+                for (d, tile_row) in out_row[r0..r0 + nr].iter_mut().zip(&tile) {
+                    *d = tile_row[c];
                 }
             }
         }
-        Tensor::from_vec(t, (inp, out), dev)?.t()
     }
 }
 
@@ -357,6 +370,20 @@ mod tests {
         assert!(groups.iter().any(|g| g == &vec![2]), "{groups:?}");
         assert_eq!(batches(&[10; 40]).len(), 3);
         assert!(batches(&[]).is_empty());
+    }
+
+    #[test]
+    fn transpose_handles_partial_tiles() {
+        let (rows, cols) = (19, 35);
+        let values: Vec<f32> = (0..rows * cols).map(|v| v as f32 * 0.5 - 3.0).collect();
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let mut t = vec![f32::NAN; rows * cols];
+        transpose_le_f32(&bytes, rows, cols, &mut t);
+        for r in 0..rows {
+            for c in 0..cols {
+                assert_eq!(t[c * rows + r], values[r * cols + c], "({r}, {c})");
+            }
+        }
     }
 
     #[test]
