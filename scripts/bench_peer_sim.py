@@ -7,13 +7,15 @@ The manoeuvre (spec/sim-reference.md): N drones start at rest on a square grid
 0.5 m apart at z = 0.1 m; each follows its start + (1, 0, 1) m along a straight
 ramp over the first 4 s (the ramp's velocity as feed-forward), then holds.
 drone_steps_per_s = N x physics steps / wall seconds of the flight loop
-(environment construction excluded).
+(environment construction excluded); the peer's figure per CPU second is
+also printed (it runs on one thread), as wall time on a shared machine is noisy.
 
 Run it through scripts/bench-peer-sim.sh (it makes the venv outside the repo
 and builds the release binary). Not run by CI.
 """
 
 import argparse
+import contextlib
 import json
 import math
 import subprocess
@@ -65,6 +67,7 @@ def run_peer(n, seconds, physics_name):
     action = np.zeros((n, 4))
     ctrl_steps = int(round(seconds * CTRL_HZ))
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for k in range(ctrl_steps):
         for j in range(n):
             pos, vel = target_at(starts[j], k)
@@ -77,6 +80,7 @@ def run_peer(n, seconds, physics_name):
             )
         obs, _, _, _, _ = env.step(action)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     final = max(float(np.linalg.norm(obs[j][0:3] - (starts[j] + RAMP))) for j in range(n))
     env.close()
     physics_steps = ctrl_steps * (PHYSICS_HZ // CTRL_HZ)
@@ -86,7 +90,10 @@ def run_peer(n, seconds, physics_name):
         "seconds": sim_s,
         "physics": physics_name,
         "wall_s": wall,
+        "cpu_s": cpu,
         "drone_steps_per_s": n * physics_steps / wall,
+        # CPU time of the (single-threaded) peer: less sensitive to a busy machine.
+        "drone_steps_per_cpu_s": n * physics_steps / cpu,
         "real_time_factor": sim_s / wall,
         "final_error_m": final,
     }
@@ -113,7 +120,9 @@ def main():
     rows = []
     for physics in args.physics:
         for n in args.drones:
-            peer = run_peer(n, args.seconds, physics)
+            # The peer prints its parameters on stdout: keep stdout for our table/JSON.
+            with contextlib.redirect_stdout(sys.stderr):
+                peer = run_peer(n, args.seconds, physics)
             ours = run_ours(args.binary, n, args.seconds, physics)
             rows.append({"physics": physics, "drones": n, "peer": peer, "ours": ours,
                          "speedup": ours["drone_steps_per_s"] / peer["drone_steps_per_s"]})
@@ -121,10 +130,11 @@ def main():
     if args.json:
         print(json.dumps(rows, indent=2))
         return
-    print(f"{'physics':8} {'N':>6} {'peer steps/s':>14} {'ours steps/s':>14} {'speedup':>9} "
-          f"{'peer final err':>15} {'ours final err':>15}")
+    print(f"{'physics':8} {'N':>6} {'peer steps/s':>14} {'peer /cpu-s':>12} {'ours steps/s':>14} "
+          f"{'speedup':>9} {'peer final err':>15} {'ours final err':>15}")
     for r in rows:
         print(f"{r['physics']:8} {r['drones']:>6} {r['peer']['drone_steps_per_s']:>14.0f} "
+              f"{r['peer']['drone_steps_per_cpu_s']:>12.0f} "
               f"{r['ours']['drone_steps_per_s']:>14.0f} {r['speedup']:>8.0f}x "
               f"{r['peer']['final_error_m']:>14.4f}m {r['ours']['final_error_m']:>14.4f}m")
 

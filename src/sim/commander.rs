@@ -22,6 +22,8 @@ pub const WATCHDOG_LEVEL_S: f64 = 0.5;
 pub const WATCHDOG_SHUTDOWN_S: f64 = 2.0;
 /// Tilt beyond this for [`TUMBLE_TIME_S`] is a crash.
 pub const TUMBLE_TILT_RAD: f64 = std::f64::consts::FRAC_PI_3;
+/// cos([`TUMBLE_TILT_RAD`]).
+const TUMBLE_COS_TILT: f64 = 0.5;
 pub const TUMBLE_TIME_S: f64 = 1.0;
 /// How far the velocity-mode reference may run ahead of the drone.
 pub const VELOCITY_LEASH_M: f64 = 0.3;
@@ -321,7 +323,7 @@ impl Commander {
     /// Called after each physics step: a flying drone tilted beyond 60° for
     /// 1 s has crashed.
     pub fn check_tumble(&mut self, now_s: f64, state: &DroneState) {
-        if self.status != DroneStatus::Flying || state.tilt_rad() <= TUMBLE_TILT_RAD {
+        if self.status != DroneStatus::Flying || state.cos_tilt() >= TUMBLE_COS_TILT {
             self.tumble_since_s = None;
             return;
         }

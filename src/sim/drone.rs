@@ -20,8 +20,9 @@ pub struct SimDrone {
     pid: DslPid,
     commander: Commander,
     rpm: [f64; 4],
-    steps: u64,
-    ctrl_every: u64,
+    /// Physics steps until the next control step (0: this one).
+    ctrl_countdown: u32,
+    ctrl_every: u32,
     dt_s: f64,
     ctrl_dt_s: f64,
     /// Whether the controller ran (motors on) at the last control step.
@@ -29,23 +30,25 @@ pub struct SimDrone {
 }
 
 impl SimDrone {
-    /// A drone at rest, level, motors off (Idle) at `pos_m`. See
+    /// A drone at rest, level, motors off (Idle) at `pos_m` (in the air it
+    /// falls until a command arrives: send a Position setpoint for `pos_m`
+    /// before the first step to start it hovering there). See
     /// [`SimConfig::check`] for the rates; out-of-range rates are clamped
     /// (physics_hz ≥ 1, control every ⌊physics_hz / ctrl_hz⌋ ≥ 1 steps).
     pub fn new(pos_m: Vector3<f64>, cfg: &SimConfig) -> Self {
         let params = Cf2x::default();
         let physics_hz = cfg.physics_hz.max(1);
-        let ctrl_every = u64::from((physics_hz / cfg.ctrl_hz.max(1)).max(1));
+        let ctrl_every = (physics_hz / cfg.ctrl_hz.max(1)).max(1);
         let dt_s = 1.0 / f64::from(physics_hz);
         SimDrone {
             model: Quadrotor::new(params, cfg.physics, DroneState::at_rest(pos_m)),
             pid: DslPid::for_missions(&params),
             commander: Commander::default(),
             rpm: [0.0; 4],
-            steps: 0,
+            ctrl_countdown: 0,
             ctrl_every,
             dt_s,
-            ctrl_dt_s: dt_s * ctrl_every as f64,
+            ctrl_dt_s: dt_s * f64::from(ctrl_every),
             pid_active: false,
         }
     }
@@ -67,10 +70,11 @@ impl SimDrone {
     /// step the commander and controller run first. A step that would make
     /// the state non-finite is not taken: Err(Diverged), drone crashed.
     pub fn step(&mut self, now_s: f64) -> Result<(), SimError> {
-        if self.steps % self.ctrl_every == 0 {
+        if self.ctrl_countdown == 0 {
             self.control(now_s);
+            self.ctrl_countdown = self.ctrl_every;
         }
-        self.steps += 1;
+        self.ctrl_countdown -= 1;
         let before = *self.model.state();
         self.model.step(&self.rpm, self.dt_s);
         if !self.model.state().is_finite() {
@@ -129,7 +133,7 @@ impl SimDrone {
         self.commander.reset();
         self.pid.reset(Vector3::zeros());
         self.rpm = [0.0; 4];
-        self.steps = 0;
+        self.ctrl_countdown = 0;
         self.pid_active = false;
     }
 }
@@ -258,5 +262,31 @@ mod tests {
         fly(&mut d, t, t + 1.0, |_, _| {});
         assert_eq!(d.status(), DroneStatus::Idle);
         assert_eq!(d.state().pos_m.z, 0.0);
+    }
+
+    #[test]
+    fn control_at_the_physics_rate_has_no_chatter() {
+        // At 48 Hz the peer's attitude loop chatters (~1 rad/s); at 240 Hz it is calm.
+        let calm = |ctrl_hz| {
+            let cfg = SimConfig {
+                ctrl_hz,
+                ..SimConfig::default()
+            };
+            let mut d = SimDrone::new(Vector3::new(0.0, 0.0, 1.0), &cfg);
+            let sp = Setpoint::Position {
+                pos_m: Vector3::new(0.2, 0.0, 1.0),
+                yaw_rad: 0.0,
+            };
+            let mut worst: f64 = 0.0;
+            fly(&mut d, 0.0, 5.0, |d, t| {
+                d.send_setpoint(sp, t).unwrap();
+                if t > 3.0 {
+                    worst = worst.max(d.state().ang_vel_radps.norm());
+                }
+            });
+            worst
+        };
+        assert!(calm(240) < 0.05, "{}", calm(240));
+        assert!(calm(48) > 0.3, "{}", calm(48));
     }
 }

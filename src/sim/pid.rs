@@ -150,7 +150,7 @@ impl DslPid {
         // thrust request would make NaN, so fall back to level.
         let n = thrust_w.norm();
         let z_ax = if n > 1e-12 {
-            thrust_w / n
+            thrust_w * (1.0 / n)
         } else {
             Vector3::z()
         };
@@ -161,7 +161,7 @@ impl DslPid {
         let y_raw = z_ax.cross(&x_c);
         let yn = y_raw.norm();
         let (z_ax, y_ax) = if yn > 1e-12 {
-            (z_ax, y_raw / yn)
+            (z_ax, y_raw * (1.0 / yn))
         } else {
             (Vector3::z(), Vector3::z().cross(&x_c))
         };
@@ -179,14 +179,10 @@ impl DslPid {
         target_rates: &Vector3<f64>,
     ) -> [f64; 4] {
         let cur_rpy = state.rpy_rad();
-        // Rtᵀ·R − Rᵀ·Rt = A − Aᵀ with A = Rtᵀ·R (bitwise: the same products in
-        // the same order), read off as the vee of the skew matrix.
-        let a = rt.transpose() * r;
-        let rot_e = Vector3::new(
-            a[(2, 1)] - a[(1, 2)],
-            a[(0, 2)] - a[(2, 0)],
-            a[(1, 0)] - a[(0, 1)],
-        );
+        // Rtᵀ·R − Rᵀ·Rt = A − Aᵀ with A = Rtᵀ·R, read off as the vee of the
+        // skew matrix; only A's off-diagonal entries are needed.
+        let a = |i: usize, j: usize| rt.column(i).dot(&r.column(j));
+        let rot_e = Vector3::new(a(2, 1) - a(1, 2), a(0, 2) - a(2, 0), a(1, 0) - a(0, 1));
         let mut d_rpy = cur_rpy - self.last_rpy;
         if self.wrap_rate_error {
             d_rpy = d_rpy.map(wrap_pi);

@@ -128,7 +128,12 @@ impl DroneState {
     }
     /// Tilt of the body z axis from the vertical (rad).
     pub fn tilt_rad(&self) -> f64 {
-        self.rotation()[(2, 2)].clamp(-1.0, 1.0).acos()
+        self.cos_tilt().clamp(-1.0, 1.0).acos()
+    }
+    /// Cosine of the tilt: R[2][2], the body z axis's world z component.
+    pub fn cos_tilt(&self) -> f64 {
+        let q = self.quat.quaternion();
+        1.0 - 2.0 * (q.i * q.i + q.j * q.j) / q.norm_squared()
     }
 }
 
@@ -136,7 +141,13 @@ impl DroneState {
 pub fn rotation(q: &Quaternion<f64>) -> Matrix3<f64> {
     let (x, y, z, w) = (q.i, q.j, q.k, q.w);
     let d = x * x + y * y + z * z + w * w;
-    let s = 2.0 / d;
+    // 2 / d; for |q| ≈ 1 (always, but for rounding) by its first-order
+    // expansion, exact to the last bit there and free of a division.
+    let s = if (d - 1.0).abs() < 1e-9 {
+        2.0 * (2.0 - d)
+    } else {
+        2.0 / d
+    };
     let (xs, ys, zs) = (x * s, y * s, z * s);
     let (wx, wy, wz) = (w * xs, w * ys, w * zs);
     let (xx, xy, xz) = (x * xs, x * ys, x * zs);
@@ -188,36 +199,70 @@ pub fn quat_from_euler(rpy: &Vector3<f64>) -> UnitQuaternion<f64> {
 /// Bullet's exponential-map increment for a world angular velocity over `dt_s`
 /// (btMultiBody's quaternion update, with its motion limit and small-angle series).
 pub fn bullet_dq(omega: &Vector3<f64>, dt_s: f64) -> Quaternion<f64> {
-    let mut angle = omega.norm();
-    if angle * dt_s > 0.25 * std::f64::consts::PI {
-        angle = 0.25 * std::f64::consts::PI / dt_s;
+    // Written on |ω|² so that the usual small step needs no square root.
+    let angle2 = omega.norm_squared();
+    let limit = 0.25 * std::f64::consts::PI / dt_s;
+    let half2 = angle2 * (dt_s * dt_s * 0.25);
+    if angle2 > limit * limit || half2 >= SERIES_MAX * SERIES_MAX {
+        let mut angle = angle2.sqrt();
+        if angle * dt_s > 0.25 * std::f64::consts::PI {
+            angle = limit;
+        }
+        let (sin_half, cos_half) = (angle * dt_s * 0.5).sin_cos();
+        let axis = omega * (sin_half / angle);
+        return Quaternion::new(cos_half, axis.x, axis.y, axis.z);
     }
-    let half = angle * dt_s * 0.5;
-    let (sin_half, cos_half) = small_sin_cos(half);
-    let axis = if angle < 0.001 {
-        omega * (0.5 * dt_s - (dt_s * dt_s * dt_s) * 0.020833333333 * angle * angle)
+    let scale = if angle2 < 0.001 * 0.001 {
+        0.5 * dt_s - (dt_s * dt_s * dt_s) * 0.020833333333 * angle2
     } else {
-        omega * (sin_half / angle)
+        // sin(half) / |ω| = (dt / 2) · sin(half) / half.
+        0.5 * dt_s * sinc_series(half2)
     };
-    Quaternion::new(cos_half, axis.x, axis.y, axis.z)
+    let axis = omega * scale;
+    Quaternion::new(cos_series(half2), axis.x, axis.y, axis.z)
 }
 
-/// sin and cos, by their Taylor series for |x| < 0.02 (the usual half-angle
-/// of a physics step; the first omitted terms are below 1e-20 there, so the
-/// result is the library's to the last bit or one ulp), else the library's.
+/// 1 / √d: for d within 1e-9 of 1 (a unit quaternion after one step) by the
+/// first-order expansion 1.5 − d/2, whose error (3/8)(d − 1)² is far below
+/// an ulp there; else exactly. Bullet divides by the norm: ≤ 1 ulp apart.
+#[inline]
+fn inv_sqrt_near_one(d: f64) -> f64 {
+    if (d - 1.0).abs() < 1e-9 {
+        1.5 - 0.5 * d
+    } else {
+        1.0 / d.sqrt()
+    }
+}
+
+/// Below this |x| the series below are used: their first omitted terms are
+/// under 1e-20 there, so they agree with the library to about one ulp.
+const SERIES_MAX: f64 = 0.02;
+
+/// sin(x) / x by its Taylor series, from x².
+#[inline]
+fn sinc_series(x2: f64) -> f64 {
+    const S3: f64 = 1.0 / 6.0;
+    const S5: f64 = 1.0 / 20.0;
+    const S7: f64 = 1.0 / 42.0;
+    1.0 - x2 * S3 * (1.0 - x2 * S5 * (1.0 - x2 * S7))
+}
+
+/// cos(x) by its Taylor series, from x².
+#[inline]
+fn cos_series(x2: f64) -> f64 {
+    const C4: f64 = 1.0 / 12.0;
+    const C6: f64 = 1.0 / 30.0;
+    const C8: f64 = 1.0 / 56.0;
+    1.0 - x2 * 0.5 * (1.0 - x2 * C4 * (1.0 - x2 * C6 * (1.0 - x2 * C8)))
+}
+
+/// sin and cos: the series for the small angles of a physics step, else the
+/// library's.
 #[inline]
 pub fn small_sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() < 0.02 {
-        const S3: f64 = 1.0 / 6.0;
-        const S5: f64 = 1.0 / 20.0;
-        const S7: f64 = 1.0 / 42.0;
-        const C4: f64 = 1.0 / 12.0;
-        const C6: f64 = 1.0 / 30.0;
-        const C8: f64 = 1.0 / 56.0;
+    if x.abs() < SERIES_MAX {
         let x2 = x * x;
-        let s = x * (1.0 - x2 * S3 * (1.0 - x2 * S5 * (1.0 - x2 * S7)));
-        let c = 1.0 - x2 * 0.5 * (1.0 - x2 * C4 * (1.0 - x2 * C6 * (1.0 - x2 * C8)));
-        (s, c)
+        (x * sinc_series(x2), cos_series(x2))
     } else {
         x.sin_cos()
     }
@@ -236,6 +281,7 @@ pub struct Quadrotor {
     /// dyn: the body rates the peer integrates (its `rpy_rates`).
     omega_body: Vector3<f64>,
     inv_inertia: Vector3<f64>,
+    inv_mass: f64,
     max_rpm: f64,
 }
 
@@ -251,6 +297,7 @@ impl Quadrotor {
             z_prev: r.column(2).into_owned(),
             omega_body: r.transpose() * state.ang_vel_radps,
             inv_inertia: params.inertia_kgm2.map(|v| 1.0 / v),
+            inv_mass: 1.0 / params.mass_kg,
             max_rpm: params.max_rpm(),
         }
     }
@@ -346,7 +393,7 @@ impl Quadrotor {
         let tau_b = arm_sum.cross(&u_b) + u_b * tau_z;
         let s = &mut self.state;
         let v = s.vel_mps;
-        let v_dot = force / p.mass_kg - v * (k * (1.0 + v.norm()));
+        let v_dot = force * self.inv_mass - v * (k * (1.0 + v.norm()));
         let w_b = rt * s.ang_vel_radps;
         let w_dot_b = (tau_b - w_b.cross(&w_b.component_mul(&p.inertia_kgm2)))
             .component_mul(&self.inv_inertia)
@@ -355,8 +402,7 @@ impl Quadrotor {
         s.ang_vel_radps += r * w_dot_b * dt;
         s.pos_m += s.vel_mps * dt;
         let q_new = bullet_dq(&s.ang_vel_radps, dt) * s.quat.quaternion();
-        // Normalised with one division (Bullet divides by the norm: ≤ 1 ulp apart).
-        s.quat = UnitQuaternion::new_unchecked(q_new * (1.0 / q_new.norm()));
+        s.quat = UnitQuaternion::new_unchecked(q_new * inv_sqrt_near_one(q_new.norm_squared()));
         self.z_prev = r.column(2).into_owned();
     }
 
@@ -415,6 +461,35 @@ mod tests {
                 m.step(&[h; 4], 1.0 / 240.0);
             }
             assert!((m.state().pos_m - start).norm() < 1e-9, "{physics:?}");
+        }
+    }
+
+    /// btMultiBody's update written plainly, to check the fast path against.
+    fn bullet_dq_reference(omega: &Vector3<f64>, dt: f64) -> Quaternion<f64> {
+        let mut angle = omega.norm();
+        if angle * dt > 0.25 * std::f64::consts::PI {
+            angle = 0.25 * std::f64::consts::PI / dt;
+        }
+        let axis = if angle < 0.001 {
+            omega * (0.5 * dt - dt * dt * dt * 0.020833333333 * angle * angle)
+        } else {
+            omega * ((0.5 * angle * dt).sin() / angle)
+        };
+        Quaternion::new((angle * dt * 0.5).cos(), axis.x, axis.y, axis.z)
+    }
+
+    #[test]
+    fn bullet_dq_matches_the_plain_formula_in_every_branch() {
+        let dir = Vector3::new(0.3, -0.5, 0.8).normalize();
+        for w in [
+            0.0, 1e-5, 9e-4, 1.1e-3, 0.7, 3.0, 9.5, 9.7, 40.0, 187.0, 190.0, 5000.0,
+        ] {
+            let omega = dir * w;
+            let (a, b) = (
+                bullet_dq(&omega, 1.0 / 240.0),
+                bullet_dq_reference(&omega, 1.0 / 240.0),
+            );
+            assert!((a - b).norm() < 4.0 * f64::EPSILON, "{w}: {a:?} vs {b:?}");
         }
     }
 
