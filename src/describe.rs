@@ -102,7 +102,11 @@ fn side(kind: Option<SceneKind>, n: u32, where_: &str) -> String {
     }
 }
 
-fn spacing_sentence(kind: Option<SceneKind>, spacing: Option<Spacing>, where_: &str) -> Option<String> {
+fn spacing_sentence(
+    kind: Option<SceneKind>,
+    spacing: Option<Spacing>,
+    where_: &str,
+) -> Option<String> {
     spacing.map(|s| {
         let how = match s {
             Spacing::Close => "closely",
@@ -163,7 +167,15 @@ pub fn description(f: &Features) -> String {
 /// people are soft, everything else (stands, cylinders, boxes) is hard.
 pub fn kind_of_label(label: &str) -> ObstacleKind {
     let l = label.to_ascii_lowercase();
-    let alive = ["human", "person", "people", "man", "woman", "child", "pedestrian"];
+    let alive = [
+        "human",
+        "person",
+        "people",
+        "man",
+        "woman",
+        "child",
+        "pedestrian",
+    ];
     if alive.iter().any(|w| l.contains(w)) {
         ObstacleKind::Soft
     } else {
@@ -214,7 +226,8 @@ mod tests {
         let f = features(&close);
         assert_eq!((f.before_gate, f.after_gate), (0, 2));
         assert_eq!(f.spacing_after, Some(Spacing::Close));
-        assert!(description(&f).starts_with("There are 2 hard obstacles (inanimate): no obstacles before"));
+        assert!(description(&f)
+            .starts_with("There are 2 hard obstacles (inanimate): no obstacles before"));
     }
 
     #[test]

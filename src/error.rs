@@ -87,6 +87,9 @@ mod tests {
             .unwrap_err();
         assert_eq!(class_of(&e), ErrorClass::External);
         assert_eq!(class_of(&anyhow::anyhow!("plain")), ErrorClass::Input);
-        assert_eq!(class_of(&mission_failed(anyhow::anyhow!("x"))).exit_code(), 1);
+        assert_eq!(
+            class_of(&mission_failed(anyhow::anyhow!("x"))).exit_code(),
+            1
+        );
     }
 }

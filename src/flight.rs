@@ -40,7 +40,11 @@ impl Flight {
 }
 
 /// Fly `scene` with `params` in the simulator.
-pub fn fly(scene: &Scene, params: ImpedanceParams, cfg: &FlightConfig) -> Result<Flight, MissionError> {
+pub fn fly(
+    scene: &Scene,
+    params: ImpedanceParams,
+    cfg: &FlightConfig,
+) -> Result<Flight, MissionError> {
     let mut m = Mission::new(scene, params, cfg.mission, cfg.control)?;
     let mut starts: Vec<Vector3<f64>> = m.start_positions().to_vec();
     if cfg.seed != 0 {
@@ -53,7 +57,7 @@ pub fn fly(scene: &Scene, params: ImpedanceParams, cfg: &FlightConfig) -> Result
     let mut fleet = SimFleet::new(scene, &starts, cfg.sim);
     let (outcome, fleet_error) = match mission::run_sync(&mut m, &mut fleet) {
         Ok(o) => (o, None),
-        Err((e, o)) => (o, Some(e.to_string())),
+        Err((e, o)) => (*o, Some(e.to_string())),
     };
     let mut metrics = report::metrics(scene, &outcome.trajectory, outcome.reached_goal_at_s);
     // The simulator checks contacts at every physics step, finer than the

@@ -19,5 +19,6 @@ pub mod perception;
 pub mod rag;
 pub mod report;
 pub mod scene;
+pub mod scenegen;
 pub mod setpoint;
 pub mod sim;

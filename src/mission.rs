@@ -1,6 +1,6 @@
-//! The mission: a pure state machine (take-off → cruise → settle → land →
-//! done, or → abort and land) that turns telemetry and the time into fleet
-//! actions, flying the swarm controller (`crate::control`) during cruise with
+//! The mission: a pure state machine (take-off → cruise → settle → hold →
+//! land → done, or → abort and land) that turns telemetry and the time into
+//! fleet actions, flying the swarm controller (`crate::control`) during cruise with
 //! the retrieved parameters; and the synchronous runner that drives it
 //! against any [`Fleet`] at a fixed control rate, recording the trajectory.
 //! The same state machine will drive real Crazyflies through an async runner;
@@ -30,8 +30,13 @@ pub struct MissionConfig {
     pub cruise_timeout_s: f64,
     /// After the leader arrives, followers get this long to reach their slots.
     pub settle_timeout_s: f64,
-    /// Followers count as settled within this distance of their targets (m).
+    /// Drones count as settled within this distance of their references (m)
     pub settle_tolerance_m: f64,
+    /// … and below this horizontal speed (m/s); landing starts from rest.
+    pub settle_speed_mps: f64,
+    /// Before landing, the drones are held still for at most this long (s)
+    /// to come to rest where their landing ends on their references.
+    pub hold_timeout_s: f64,
 }
 
 impl Default for MissionConfig {
@@ -44,6 +49,8 @@ impl Default for MissionConfig {
             cruise_timeout_s: 60.0,
             settle_timeout_s: 4.0,
             settle_tolerance_m: 0.15,
+            settle_speed_mps: 0.1,
+            hold_timeout_s: 2.0,
         }
     }
 }
@@ -52,10 +59,25 @@ impl Default for MissionConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Phase {
     Start,
-    TakingOff { since_s: f64 },
-    Cruise { since_s: f64 },
-    Settle { since_s: f64 },
-    Landing { since_s: f64, abort: Option<String> },
+    TakingOff {
+        since_s: f64,
+    },
+    Cruise {
+        since_s: f64,
+    },
+    Settle {
+        since_s: f64,
+    },
+    /// Before landing: the references stopped, every drone brought to rest
+    /// where its landing will end on its reference
+    /// (`SwarmController::hold_tick`).
+    Hold {
+        since_s: f64,
+    },
+    Landing {
+        since_s: f64,
+        abort: Option<String>,
+    },
     Done,
     Aborted(String),
 }
@@ -65,10 +87,15 @@ pub enum Phase {
 pub enum Action<'a> {
     /// Nothing new (a high-level manoeuvre is under way).
     Wait,
-    TakeOff { height_m: f64, duration_s: f64 },
+    TakeOff {
+        height_m: f64,
+        duration_s: f64,
+    },
     /// One setpoint per drone, index 0 the leader.
     Stream(&'a [Setpoint]),
-    Land { duration_s: f64 },
+    Land {
+        duration_s: f64,
+    },
     EmergencyStop,
 }
 
@@ -110,8 +137,7 @@ impl Mission {
             ..control
         };
         let n = scene.swarm.followers as usize;
-        let controller =
-            SwarmController::new(params, n, control, v2(scene.start), scene.altitude)?;
+        let controller = SwarmController::new(params, n, control, v2(scene.start), scene.altitude)?;
         let starts_m = controller
             .start_positions(&scene.arena)
             .into_iter()
@@ -176,9 +202,12 @@ impl Mission {
 
     /// One tick: telemetry of every drone (index 0 the leader) at `now_s`.
     pub fn tick(&mut self, tel: &[DroneTelemetry], now_s: f64) -> Action<'_> {
-        let finite = tel
-            .iter()
-            .all(|d| d.pos_m.iter().chain(d.vel_mps.iter()).all(|v| v.is_finite()));
+        let finite = tel.iter().all(|d| {
+            d.pos_m
+                .iter()
+                .chain(d.vel_mps.iter())
+                .all(|v| v.is_finite())
+        });
         let in_air = !matches!(self.phase, Phase::Start | Phase::Landing { .. });
         if tel.len() != self.starts_m.len() || !finite {
             if matches!(self.phase, Phase::Landing { .. } | Phase::Aborted(_)) {
@@ -189,7 +218,11 @@ impl Mission {
         }
         if in_air {
             if let Some(i) = tel.iter().position(|d| !d.healthy) {
-                let role = if i == 0 { "the leader".into() } else { format!("follower {i}") };
+                let role = if i == 0 {
+                    "the leader".into()
+                } else {
+                    format!("follower {i}")
+                };
                 return self.abort(now_s, format!("{role} crashed, collided or lost its link"));
             }
         }
@@ -202,9 +235,9 @@ impl Mission {
                 }
             }
             Phase::TakingOff { since_s } => {
-                let up = tel
-                    .iter()
-                    .all(|d| (d.pos_m.z - self.scene.altitude).abs() < 0.1 && d.vel_mps.norm() < 0.3);
+                let up = tel.iter().all(|d| {
+                    (d.pos_m.z - self.scene.altitude).abs() < 0.1 && d.vel_mps.norm() < 0.3
+                });
                 if now_s - since_s >= self.cfg.takeoff_s && up {
                     self.phase = Phase::Cruise { since_s: now_s };
                     return self.control_tick(tel, now_s);
@@ -232,21 +265,30 @@ impl Mission {
                 self.control_tick(tel, now_s)
             }
             Phase::Settle { since_s } => {
-                let settled = self.out.targets_m.len() == tel.len()
+                let settled = self.out.ref_pos_m.len() == tel.len()
                     && tel
                         .iter()
-                        .zip(&self.out.targets_m)
-                        .all(|(d, t)| (d.pos_m - t).norm() < self.cfg.settle_tolerance_m);
+                        .zip(&self.out.ref_pos_m)
+                        .all(|(d, t)| (d.pos_m - t).norm() < self.cfg.settle_tolerance_m)
+                    && self.at_rest(tel);
                 if settled || now_s - since_s > self.cfg.settle_timeout_s {
-                    self.phase = Phase::Landing {
-                        since_s: now_s,
-                        abort: None,
-                    };
-                    return Action::Land {
-                        duration_s: self.cfg.land_s,
-                    };
+                    // Bring every drone to rest where its landing will
+                    // end on its reference (see `SwarmController::hold_tick`).
+                    self.phase = Phase::Hold { since_s: now_s };
+                    return self.hold_tick(tel, now_s);
                 }
                 self.control_tick(tel, now_s)
+            }
+            Phase::Hold { since_s } => {
+                let held = self.out.ref_pos_m.len() == tel.len()
+                    && tel
+                        .iter()
+                        .zip(&self.out.ref_pos_m)
+                        .all(|(d, h)| (d.pos_m.xy() - h.xy()).norm() < HOLD_TOLERANCE_M);
+                if (held && self.at_rest(tel)) || now_s - since_s > self.cfg.hold_timeout_s {
+                    return self.land(now_s);
+                }
+                self.hold_tick(tel, now_s)
             }
             Phase::Landing { since_s, abort } => {
                 let down = tel.iter().all(|d| d.pos_m.z < 0.05);
@@ -264,7 +306,32 @@ impl Mission {
         }
     }
 
+    /// Every drone slower than the settle speed (horizontally).
+    fn at_rest(&self, tel: &[DroneTelemetry]) -> bool {
+        tel.iter()
+            .all(|d| d.vel_mps.xy().norm() < self.cfg.settle_speed_mps)
+    }
+
+    fn land(&mut self, now_s: f64) -> Action<'_> {
+        self.phase = Phase::Landing {
+            since_s: now_s,
+            abort: None,
+        };
+        Action::Land {
+            duration_s: self.cfg.land_s,
+        }
+    }
+
     fn control_tick(&mut self, tel: &[DroneTelemetry], now_s: f64) -> Action<'_> {
+        self.drive(tel, now_s, false)
+    }
+
+    fn hold_tick(&mut self, tel: &[DroneTelemetry], now_s: f64) -> Action<'_> {
+        self.drive(tel, now_s, true)
+    }
+
+    /// One controller tick (`hold`: the pre-landing hold) and its setpoints.
+    fn drive(&mut self, tel: &[DroneTelemetry], now_s: f64, hold: bool) -> Action<'_> {
         let dt_s = match self.last_tick_s {
             Some(t) if now_s > t => now_s - t,
             _ => 1.0 / self.cfg.control_hz,
@@ -286,7 +353,11 @@ impl Mission {
             obstacles: &self.obstacles,
             arena: &self.scene.arena,
         };
-        self.controller.tick(&input, &mut self.out);
+        if hold {
+            self.controller.hold_tick(&input, &mut self.out);
+        } else {
+            self.controller.tick(&input, &mut self.out);
+        }
         self.setpoints.clear();
         for t in &self.out.targets_m {
             self.setpoints.push(Setpoint::Position {
@@ -301,6 +372,9 @@ impl Mission {
         Action::Stream(&self.setpoints)
     }
 }
+
+/// A held drone counts as in place this close to its hold point (m).
+const HOLD_TOLERANCE_M: f64 = 0.05;
 
 /// What a run of the mission produced.
 #[derive(Debug)]
@@ -320,7 +394,7 @@ pub struct RunOutcome {
 pub fn run_sync(
     mission: &mut Mission,
     fleet: &mut dyn Fleet,
-) -> Result<RunOutcome, (FleetError, RunOutcome)> {
+) -> Result<RunOutcome, (FleetError, Box<RunOutcome>)> {
     let n = fleet.len();
     let roles = (0..n)
         .map(|i| if i == 0 { Role::Leader } else { Role::Follower })
@@ -330,6 +404,7 @@ pub fn run_sync(
         + 5.0
         + mission.config().cruise_timeout_s
         + mission.config().settle_timeout_s
+        + mission.config().hold_timeout_s
         + mission.config().land_s
         + 5.0;
     let mut traj = Trajectory::with_capacity(roles, (max_s / dt) as usize + 2);
@@ -359,7 +434,9 @@ pub fn run_sync(
             break Ok(());
         }
         if t > max_s {
-            break Err(FleetError::Invalid(format!("the mission did not end within {max_s:.0} s")));
+            break Err(FleetError::Invalid(format!(
+                "the mission did not end within {max_s:.0} s"
+            )));
         }
         k += 1;
         if let Err(e) = fleet.wait_until(k as f64 * dt) {
@@ -383,7 +460,7 @@ pub fn run_sync(
         Err(e) => {
             let _ = fleet.emergency_stop();
             let reason = e.to_string();
-            Err((e, outcome(traj, Some(reason))))
+            Err((e, Box::new(outcome(traj, Some(reason)))))
         }
     }
 }
@@ -391,9 +468,17 @@ pub fn run_sync(
 fn record(traj: &mut Trajectory, mission: &Mission, tel: &[DroneTelemetry], t_s: f64) {
     let targets = mission.targets_m();
     let defl = mission.deflections_m();
-    let cruising = matches!(mission.phase(), Phase::Cruise { .. } | Phase::Settle { .. });
+    let cruising = matches!(
+        mission.phase(),
+        Phase::Cruise { .. } | Phase::Settle { .. } | Phase::Hold { .. }
+    );
     for (i, d) in tel.iter().enumerate() {
-        let sp = if cruising { targets.get(i).copied() } else { None }.unwrap_or(d.pos_m);
+        let sp = if cruising {
+            targets.get(i).copied()
+        } else {
+            None
+        }
+        .unwrap_or(d.pos_m);
         traj.push(
             i,
             Sample {

@@ -111,11 +111,13 @@ impl Scene {
             path: origin.to_string(),
             source,
         })?;
-        scene.validate().map_err(|(field, message)| SceneError::Invalid {
-            path: origin.to_string(),
-            field,
-            message,
-        })?;
+        scene
+            .validate()
+            .map_err(|(field, message)| SceneError::Invalid {
+                path: origin.to_string(),
+                field,
+                message,
+            })?;
         Ok(scene)
     }
 
@@ -229,7 +231,10 @@ impl Scene {
         first: [f64; 2],
     ) -> Result<(), (String, String)> {
         if path.is_empty() {
-            return Err((field.into(), "must hold at least one [t, x, y] waypoint".into()));
+            return Err((
+                field.into(),
+                "must hold at least one [t, x, y] waypoint".into(),
+            ));
         }
         let mut last_t = f64::NEG_INFINITY;
         for (j, w) in path.iter().enumerate() {
@@ -238,7 +243,10 @@ impl Scene {
                 finite(&wf, *v)?;
             }
             if j == 0 && w[0] != 0.0 {
-                return Err((wf, format!("the first waypoint's time must be 0, found {}", w[0])));
+                return Err((
+                    wf,
+                    format!("the first waypoint's time must be 0, found {}", w[0]),
+                ));
             }
             if w[0] <= last_t {
                 return Err((wf, "waypoint times must be strictly increasing".into()));
@@ -328,7 +336,10 @@ fn finite(field: &str, v: f64) -> Result<(), (String, String)> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err((field.to_string(), format!("must be a finite number, found {v}")))
+        Err((
+            field.to_string(),
+            format!("must be a finite number, found {v}"),
+        ))
     }
 }
 

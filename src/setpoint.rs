@@ -25,13 +25,19 @@ pub enum Setpoint {
 /// plans and flies a smooth trajectory itself.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum HighLevel {
-    Takeoff { height_m: f64, duration_s: f64 },
+    Takeoff {
+        height_m: f64,
+        duration_s: f64,
+    },
     GoTo {
         pos_m: Vector3<f64>,
         yaw_rad: f64,
         duration_s: f64,
     },
-    Land { height_m: f64, duration_s: f64 },
+    Land {
+        height_m: f64,
+        duration_s: f64,
+    },
     Stop,
 }
 

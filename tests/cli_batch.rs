@@ -43,15 +43,26 @@ fn jobs_run_in_order_and_a_failure_stops_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let b = write_batch(dir.path());
     let o = run(&["batch", b.to_str().unwrap(), "--jobs", "2"]);
-    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let l = lines(&o);
     let ids: Vec<&str> = l.iter().map(|v| v["id"].as_str().unwrap()).collect();
     assert_eq!(ids, ["s1", "q1", "bad", "q2", "weird"]);
     assert_eq!(l[0]["ok"], true);
     assert!(l[0]["result"]["reached_goal"].is_boolean());
-    assert!(dir.path().join("s1/trajectory.csv").exists(), "relative out is relative to the batch file");
+    assert!(
+        dir.path().join("s1/trajectory.csv").exists(),
+        "relative out is relative to the batch file"
+    );
     assert_eq!(l[1]["ok"], true);
-    assert!(l[1]["result"]["scenario"]["id"].as_str().unwrap().starts_with("soft"));
+    assert!(l[1]["result"]["scenario"]["id"]
+        .as_str()
+        .unwrap()
+        .starts_with("soft"));
     assert_eq!(l[2]["ok"], false);
     assert!(l[2]["error"].as_str().unwrap().contains("missing.json"));
     assert_eq!(l[3]["result"]["scenario"]["id"], "soft-b2w-a0");
@@ -63,13 +74,30 @@ fn shards_split_the_jobs_and_out_writes_a_file() {
     let dir = tempfile::tempdir().unwrap();
     let b = write_batch(dir.path());
     let out = dir.path().join("r.jsonl");
-    let o = run(&["batch", b.to_str().unwrap(), "--shard", "2/2", "--out", out.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run(&[
+        "batch",
+        b.to_str().unwrap(),
+        "--shard",
+        "2/2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(o.stdout.is_empty());
     let text = std::fs::read_to_string(&out).unwrap();
     let ids: Vec<String> = text
         .lines()
-        .map(|l| serde_json::from_str::<Value>(l).unwrap()["id"].as_str().unwrap().to_string())
+        .map(|l| {
+            serde_json::from_str::<Value>(l).unwrap()["id"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        })
         .collect();
     assert_eq!(ids, ["q1", "q2"]);
     for bad in ["0/2", "3/2", "x/2"] {

@@ -58,9 +58,18 @@ fn text_query_prints_the_spec_json() {
 #[test]
 fn paraphrases_retrieve_the_right_kind() {
     for (text, kind) in [
-        ("Two humans stand in front of the gate, one of them is walking.", "soft"),
-        ("There are 4 hard obstacles: 2 before the gate and 2 after the gate.", "hard"),
-        ("three cylindrical stands after the gate, widely spaced", "hard"),
+        (
+            "Two humans stand in front of the gate, one of them is walking.",
+            "soft",
+        ),
+        (
+            "There are 4 hard obstacles: 2 before the gate and 2 after the gate.",
+            "hard",
+        ),
+        (
+            "three cylindrical stands after the gate, widely spaced",
+            "hard",
+        ),
     ] {
         let v = json(&run(&["retrieve", "--text", text, "--json"]));
         let id = v["scenario"]["id"].as_str().unwrap();
@@ -88,7 +97,11 @@ fn every_paper_scene_retrieves_its_own_layout() {
 fn text_file_gives_json_lines_in_order() {
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("q.txt");
-    std::fs::write(&f, "two humans before the gate\n\n  \na single stand after the gate\n").unwrap();
+    std::fs::write(
+        &f,
+        "two humans before the gate\n\n  \na single stand after the gate\n",
+    )
+    .unwrap();
     let o = run(&["retrieve", "--text-file", f.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let lines: Vec<Value> = String::from_utf8(o.stdout)
@@ -112,7 +125,10 @@ fn assert_input_error(o: &Output, needle: &str) {
 #[test]
 fn bad_input_exits_2_with_a_named_field() {
     assert_input_error(&run(&["retrieve", "--text", "  "]), "--text");
-    assert_input_error(&run(&["retrieve", "--text", "x", "--frobnicate"]), "--frobnicate");
+    assert_input_error(
+        &run(&["retrieve", "--text", "x", "--frobnicate"]),
+        "--frobnicate",
+    );
     assert_input_error(&run(&["retrieve"]), "required");
     assert_input_error(
         &run(&["retrieve", "--text", "x", "--db", "/nonexistent/db.json"]),
@@ -138,12 +154,18 @@ fn corrupt_databases_are_refused_by_field() {
     let o = run(&["retrieve", "--text", "x", "--db", p.to_str().unwrap()]);
     assert_input_error(&o, "params.stiffness");
     let (_d, p) = edited_db(|db| db["version"] = 7.into());
-    assert_input_error(&run(&["retrieve", "--text", "x", "--db", p.to_str().unwrap()]), "version");
+    assert_input_error(
+        &run(&["retrieve", "--text", "x", "--db", p.to_str().unwrap()]),
+        "version",
+    );
     let (_d, p) = edited_db(|db| {
         let id = db["scenarios"][0]["id"].clone();
         db["scenarios"][1]["id"] = id;
     });
-    assert_input_error(&run(&["retrieve", "--text", "x", "--db", p.to_str().unwrap()]), "duplicate id");
+    assert_input_error(
+        &run(&["retrieve", "--text", "x", "--db", p.to_str().unwrap()]),
+        "duplicate id",
+    );
     // Stale cache: a description edited without re-embedding.
     let (_d, p) = edited_db(|db| {
         db["scenarios"][5]["description"] = "A completely different sentence about boats.".into()
@@ -159,7 +181,13 @@ fn corrupt_databases_are_refused_by_field() {
 #[test]
 fn a_missing_model_names_the_fetch_command() {
     let dir = tempfile::tempdir().unwrap();
-    let o = run(&["retrieve", "--text", "x", "--model-dir", dir.path().to_str().unwrap()]);
+    let o = run(&[
+        "retrieve",
+        "--text",
+        "x",
+        "--model-dir",
+        dir.path().to_str().unwrap(),
+    ]);
     assert_input_error(&o, "model fetch");
 }
 

@@ -29,12 +29,18 @@ fn simulate_auto_writes_json_csv_and_plots() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    let v: Value = serde_json::from_slice(&o.stdout)
-        .unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
+    let v: Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
     assert_eq!(v["scene"], "scenario-3-dynamic-hard");
     assert_eq!(v["retrieval"]["scenario"]["id"], "hard-b2c-a0-goal");
     assert!(v["retrieval"]["observed"].is_object());
-    for k in ["reached_goal", "collisions", "min_clearance_m", "max_speed_mps", "mean_deflection_m"] {
+    for k in [
+        "reached_goal",
+        "collisions",
+        "min_clearance_m",
+        "max_speed_mps",
+        "mean_deflection_m",
+    ] {
         assert!(v.get(k).is_some(), "missing {k}");
     }
     let ok = v["reached_goal"] == true && v["collisions"] == 0;
@@ -56,13 +62,33 @@ fn simulate_with_a_params_file_and_an_id() {
     )
     .unwrap();
     let scene = "assets/scenes/db/hard-b1-a0.json";
-    let o = run(&["simulate", "--scene", scene, "--params", p.to_str().unwrap(), "--no-plots",
-        "--out", dir.path().join("a").to_str().unwrap(), "--json"]);
-    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
+    let o = run(&[
+        "simulate",
+        "--scene",
+        scene,
+        "--params",
+        p.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        dir.path().join("a").to_str().unwrap(),
+        "--json",
+    ]);
+    let v: Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
     assert_eq!(v["retrieval"]["source"], "file");
-    let o = run(&["simulate", "--scene", scene, "--params", "hard-b1-a0", "--no-plots",
-        "--out", dir.path().join("b").to_str().unwrap(), "--json"]);
-    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
+    let o = run(&[
+        "simulate",
+        "--scene",
+        scene,
+        "--params",
+        "hard-b1-a0",
+        "--no-plots",
+        "--out",
+        dir.path().join("b").to_str().unwrap(),
+        "--json",
+    ]);
+    let v: Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
     assert_eq!(v["retrieval"]["scenario"]["id"], "hard-b1-a0");
     // Outside both safe boxes: refused by the guardrail, naming the field.
     std::fs::write(
@@ -70,7 +96,13 @@ fn simulate_with_a_params_file_and_an_id() {
         r#"{"mass": 1.2, "stiffness": 42.0, "damping": 4.0, "force": 0.55, "separation": 0.35}"#,
     )
     .unwrap();
-    let o = run(&["simulate", "--scene", scene, "--params", p.to_str().unwrap()]);
+    let o = run(&[
+        "simulate",
+        "--scene",
+        scene,
+        "--params",
+        p.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("params.stiffness"), "{}", stderr(&o));
     // Soft parameters on a hard scene: allowed in simulation, with a warning.
@@ -79,8 +111,16 @@ fn simulate_with_a_params_file_and_an_id() {
         r#"{"mass": 5.0, "stiffness": 0.5, "damping": 1.5, "force": 0.3, "separation": 0.7}"#,
     )
     .unwrap();
-    let o = run(&["simulate", "--scene", scene, "--params", p.to_str().unwrap(), "--no-plots",
-        "--out", dir.path().join("c").to_str().unwrap()]);
+    let o = run(&[
+        "simulate",
+        "--scene",
+        scene,
+        "--params",
+        p.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        dir.path().join("c").to_str().unwrap(),
+    ]);
     assert!(stderr(&o).contains("warning"), "{}", stderr(&o));
     assert!(o.status.code() == Some(0) || o.status.code() == Some(1));
 }
@@ -89,23 +129,42 @@ fn simulate_with_a_params_file_and_an_id() {
 fn bad_scene_files_exit_2_naming_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let good = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/scenario-2-static-soft.json"),
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/scenes/scenario-2-static-soft.json"),
     )
     .unwrap();
     for (edit, needle) in [
-        (good.replace("\"radius\": 0.25", "\"radius\": -1"), "obstacles[0].radius"),
-        (good.replace("\"altitude\"", "\"altitudes\""), "unknown field"),
+        (
+            good.replace("\"radius\": 0.25", "\"radius\": -1"),
+            "obstacles[0].radius",
+        ),
+        (
+            good.replace("\"altitude\"", "\"altitudes\""),
+            "unknown field",
+        ),
         (good.replace("[2.6, 0.1]", "[9.6, 0.1]"), "goal"),
         ("{ not json".to_string(), "not a valid scene"),
     ] {
         let p = dir.path().join("bad.json");
         std::fs::write(&p, &edit).unwrap();
-        let o = run(&["simulate", "--scene", p.to_str().unwrap(), "--params", "soft-b2w-a0"]);
+        let o = run(&[
+            "simulate",
+            "--scene",
+            p.to_str().unwrap(),
+            "--params",
+            "soft-b2w-a0",
+        ]);
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         assert!(stderr(&o).contains(needle), "{needle}: {}", stderr(&o));
         assert!(!stderr(&o).contains("panicked"));
     }
-    let o = run(&["simulate", "--scene", "assets/scenes/scenario-1-static-hard.json", "--params", "no-such-id"]);
+    let o = run(&[
+        "simulate",
+        "--scene",
+        "assets/scenes/scenario-1-static-hard.json",
+        "--params",
+        "no-such-id",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no-such-id"));
 }
@@ -114,14 +173,20 @@ fn bad_scene_files_exit_2_naming_the_field() {
 fn demo_flies_the_four_paper_scenarios() {
     let dir = tempfile::tempdir().unwrap();
     let o = run(&["demo", "--out", dir.path().to_str().unwrap(), "--json"]);
-    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
+    let v: Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
     let missions = v["missions"].as_array().unwrap();
     assert_eq!(missions.len(), 4);
     for m in missions {
         let name = m["scene"].as_str().unwrap();
-        assert!(dir.path().join(name).join("trajectory.png").exists(), "{name}");
+        assert!(
+            dir.path().join(name).join("trajectory.png").exists(),
+            "{name}"
+        );
     }
-    let all_ok = missions.iter().all(|m| m["reached_goal"] == true && m["collisions"] == 0);
+    let all_ok = missions
+        .iter()
+        .all(|m| m["reached_goal"] == true && m["collisions"] == 0);
     assert_eq!(v["all_succeeded"], all_ok);
     assert_eq!(o.status.code(), Some(if all_ok { 0 } else { 1 }));
 }

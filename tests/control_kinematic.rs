@@ -2,7 +2,7 @@
 //! each drone tracks its position setpoint through a first-order lag of
 //! 0.25 s with a 1.5 m/s speed cap, integrated at 240 Hz, while the
 //! controller ticks at 48 Hz. Checks, on the paper's four layouts and on
-//! seeded random layouts: no collision (a drone centre inside an obstacle
+//! seeded random layouts (`impedancegpt::scenegen`): no collision (a drone centre inside an obstacle
 //! or gate post, or two centres closer than 0.1 m), the leader reaches the
 //! goal, every drone keeps ≥ 0.3 m from a person's body and flies slower
 //! there, and hard parameters fly the followers faster than soft ones.
@@ -13,6 +13,7 @@ use impedancegpt::control::{
 };
 use impedancegpt::params::{ImpedanceParams, ObstacleKind, HARD_RANGES, SOFT_RANGES};
 use impedancegpt::scene::{Arena, Gate, Obstacle, Scene, Swarm};
+use impedancegpt::scenegen::{random_layout, HUMAN_RADIUS_M, STAND_RADIUS_M};
 use nalgebra::{Vector2, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -23,8 +24,6 @@ const CONTROL_EVERY: usize = 5; // 48 Hz
 const LAG_S: f64 = 0.25;
 const DRONE_MAX_SPEED_MPS: f64 = 1.5;
 const MAX_MISSION_S: f64 = 90.0;
-const HUMAN_RADIUS_M: f64 = 0.25;
-const STAND_RADIUS_M: f64 = 0.10;
 /// "Near a person": within the controller's inner slow-down distance.
 const NEAR_PERSON_M: f64 = 0.6;
 
@@ -63,8 +62,13 @@ struct Flight {
 fn fly(scene: &Scene, params: ImpedanceParams) -> Flight {
     let n = scene.swarm.followers as usize;
     let start = Vector2::new(scene.start[0], scene.start[1]);
-    let mut ctl = SwarmController::new(params, n, ControlConfig::default(), start, scene.altitude)
-        .expect("valid controller");
+    // The stand-in has no onboard position integral to compensate.
+    let cfg = ControlConfig {
+        onboard_i_per_s: 0.0,
+        ..ControlConfig::default()
+    };
+    let mut ctl =
+        SwarmController::new(params, n, cfg, start, scene.altitude).expect("valid controller");
     let alt = scene.altitude;
     let mut pos: Vec<Vector3<f64>> = ctl
         .start_positions(&scene.arena)
@@ -313,178 +317,6 @@ fn paper_layouts(followers: u32) -> Vec<Scene> {
             ],
         ),
     ]
-}
-
-/// Room an obstacle of `kind` needs around its centre so that a passage next
-/// to it stays open: radius + the controller's margin + slack.
-fn keep_out_m(kind: ObstacleKind) -> f64 {
-    let c = ControlConfig::default();
-    match kind {
-        ObstacleKind::Soft => HUMAN_RADIUS_M + c.margin_soft_m + 0.05,
-        ObstacleKind::Hard => STAND_RADIUS_M + c.margin_hard_m + 0.05,
-    }
-}
-
-fn seg_dist(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
-    let ab = b - a;
-    let u = ((p - a).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
-    (a + ab * u - p).norm()
-}
-
-/// A random layout that leaves a way through: every two keep-out circles
-/// (obstacles, gate posts) at least `GAP` apart, none closing on two opposite
-/// walls, start and goal (and the formation's first slots) clear, and a
-/// moving obstacle's whole sweep clear of start, goal, posts and others.
-fn random_layout(seed: u64, followers: u32) -> Scene {
-    let mut rng = StdRng::seed_from_u64(seed);
-    // Draw until at least one obstacle fits (a small arena may refuse all).
-    loop {
-        let s = try_random_layout(&mut rng, seed, followers);
-        if !s.obstacles.is_empty() {
-            return s;
-        }
-    }
-}
-
-fn try_random_layout(rng: &mut StdRng, seed: u64, followers: u32) -> Scene {
-    const GAP: f64 = 0.3;
-    let w = rng.random_range(2.0..=4.0);
-    let h = rng.random_range(2.0..=4.0);
-    let arena = Arena {
-        min: [-w / 2.0, -h / 2.0],
-        max: [w / 2.0, h / 2.0],
-        ceiling: 2.5,
-    };
-    let v = |x: f64, y: f64| Vector2::new(x, y);
-    // Start on one side, goal on the opposite one (left/right or bottom/top).
-    let along_x = rng.random_bool(0.5);
-    let (len, wid) = if along_x { (w, h) } else { (h, w) };
-    let inset = 0.35;
-    let a = rng.random_range(-wid / 2.0 + inset..wid / 2.0 - inset);
-    let b = rng.random_range(-wid / 2.0 + inset..wid / 2.0 - inset);
-    let (mut s, mut g) = (v(-len / 2.0 + inset, a), v(len / 2.0 - inset, b));
-    if rng.random_bool(0.5) {
-        std::mem::swap(&mut s, &mut g);
-    }
-    let orient = |p: Vector2<f64>| if along_x { p } else { v(p.y, p.x) };
-    let (s, g) = (orient(s), orient(g));
-    // The gate: across the line start→goal near its middle.
-    let mid = (s + g) * 0.5 + orient(v(rng.random_range(-0.2..0.2), 0.0));
-    let dir = (g - s).normalize();
-    let across = v(-dir.y, dir.x);
-    let half_gap = rng.random_range(0.45..0.7);
-    let posts = [mid + across * half_gap, mid - across * half_gap];
-    let inside = |p: Vector2<f64>, m: f64| {
-        p.x > arena.min[0] + m
-            && p.x < arena.max[0] - m
-            && p.y > arena.min[1] + m
-            && p.y < arena.max[1] - m
-    };
-    let gate = posts.iter().all(|p| inside(*p, 0.06)).then(|| Gate {
-        posts: [[posts[0].x, posts[0].y], [posts[1].x, posts[1].y]],
-        post_radius: 0.05,
-    });
-    let post_keep = 0.05 + ControlConfig::default().margin_hard_m + 0.05;
-    let fence = ControlConfig::default().geofence_margin_m;
-    // Where followers start, for both example parameter sets.
-    let mut starts = vec![s];
-    for c in [HARD.separation, SOFT.separation] {
-        for i in 0..followers {
-            let ang =
-                std::f64::consts::FRAC_PI_2 + std::f64::consts::TAU * i as f64 / followers as f64;
-            starts.push(s + v(ang.cos(), ang.sin()) * c);
-        }
-    }
-    let wall_gaps = |p: Vector2<f64>, k: f64| {
-        [
-            p.x - k - (arena.min[0] + fence),
-            (arena.max[0] - fence) - p.x - k,
-            p.y - k - (arena.min[1] + fence),
-            (arena.max[1] - fence) - p.y - k,
-        ]
-    };
-    // A keep-out circle may close on at most one of two opposite walls.
-    let walls_ok = |p: Vector2<f64>, k: f64| {
-        let gw = wall_gaps(p, k);
-        let open = |a: f64, b: f64| a >= GAP || b >= GAP;
-        open(gw[0], gw[1]) && open(gw[2], gw[3])
-    };
-    let mut placed: Vec<(Vector2<f64>, Option<Vector2<f64>>, ObstacleKind)> = Vec::new();
-    let count = rng.random_range(1..=4);
-    let mut obstacles = Vec::new();
-    for _ in 0..count {
-        for _try in 0..400 {
-            let kind = if rng.random_bool(0.5) {
-                ObstacleKind::Soft
-            } else {
-                ObstacleKind::Hard
-            };
-            let k = keep_out_m(kind);
-            let r = if kind == ObstacleKind::Soft {
-                HUMAN_RADIUS_M
-            } else {
-                STAND_RADIUS_M
-            };
-            let p0 = v(
-                rng.random_range(arena.min[0] + r..arena.max[0] - r),
-                rng.random_range(arena.min[1] + r..arena.max[1] - r),
-            );
-            let moving = rng.random_bool(0.4);
-            let p1 = if moving {
-                let q = v(
-                    rng.random_range(arena.min[0] + r..arena.max[0] - r),
-                    rng.random_range(arena.min[1] + r..arena.max[1] - r),
-                );
-                ((q - p0).norm() > 0.5).then_some(q)
-            } else {
-                None
-            };
-            let end = p1.unwrap_or(p0);
-            let d_to = |x: Vector2<f64>| seg_dist(x, p0, end);
-            let mut ok = walls_ok(p0, k) && walls_ok(end, k);
-            ok &= d_to(s) >= k + 0.45 && d_to(g) >= k + 0.45;
-            // Followers start clear of the obstacle's keep-out at t = 0.
-            ok &= starts.iter().all(|&x| (x - p0).norm() >= k + 0.05);
-            if let Some(gt) = &gate {
-                ok &= gt
-                    .posts
-                    .iter()
-                    .all(|q| d_to(v(q[0], q[1])) >= k + post_keep + GAP);
-            }
-            ok &= placed.iter().all(|(q0, q1, kk)| {
-                let kk = keep_out_m(*kk);
-                let need = k + kk + GAP;
-                match (p1, q1) {
-                    // Two sweeps: keep them from meeting anywhere.
-                    (Some(_), Some(q1)) => {
-                        seg_dist(*q0, p0, end) >= need && seg_dist(*q1, p0, end) >= need
-                    }
-                    (Some(_), None) => d_to(*q0) >= need,
-                    (None, Some(q1)) => seg_dist(p0, *q0, *q1) >= need,
-                    (None, None) => (p0 - q0).norm() >= need,
-                }
-            });
-            if !ok {
-                continue;
-            }
-            let path = p1.map(|q| {
-                let speed = rng.random_range(0.15..0.35);
-                vec![[0.0, p0.x, p0.y], [(q - p0).norm() / speed, q.x, q.y]]
-            });
-            placed.push((p0, p1, kind));
-            obstacles.push(obstacle(kind, [p0.x, p0.y], path));
-            break;
-        }
-    }
-    scene(
-        &format!("random-{seed}"),
-        arena,
-        [s.x, s.y],
-        [g.x, g.y],
-        gate,
-        followers,
-        obstacles,
-    )
 }
 
 /// A parameter set drawn from anywhere in the Table 1 box of `kind`.

@@ -20,8 +20,17 @@ fn scenarios_json_is_the_coverage_grid() {
     for (s, d) in db.scenarios.iter().zip(&designs) {
         assert_eq!(s.id, d.id);
         assert_eq!(s.features, d.features, "{}", s.id);
-        assert_eq!(s.description, describe::description(&d.features), "{}", s.id);
-        assert!(s.embedding.as_ref().is_some_and(|e| e.len() == 384), "{}", s.id);
+        assert_eq!(
+            s.description,
+            describe::description(&d.features),
+            "{}",
+            s.id
+        );
+        assert!(
+            s.embedding.as_ref().is_some_and(|e| e.len() == 384),
+            "{}",
+            s.id
+        );
         // Its scene file exists and has the scenario's features.
         let scene = Scene::load(&root().join(s.scene.as_deref().unwrap())).unwrap();
         assert_eq!(describe::features(&scene), s.features, "{}", s.id);

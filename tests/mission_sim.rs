@@ -1,13 +1,40 @@
 //! The swarm mission flown in the full simulator (cf2x model, onboard PID,
 //! contacts at every physics step): the paper's four scenarios with the
-//! parameters their scenarios carry, hard vs soft on the same layout, and
-//! blow-ups reported as failed runs.
+//! parameters their scenarios carry, and hard vs soft parameters on the same
+//! layout (the paper's scenes and seeded random ones): hard links fly the
+//! followers faster (peak ≥ 1.3 × soft), and around people both keep
+//! ≥ 0.3 m and fly slower (≤ the soft speed cap + tracking slack).
+//! Speeds are horizontal and raw.
 
-use impedancegpt::flight::{fly, FlightConfig};
-use impedancegpt::params::ImpedanceParams;
+use impedancegpt::control::ControlConfig;
+use impedancegpt::flight::{fly, Flight, FlightConfig};
+use impedancegpt::params::{ImpedanceParams, ObstacleKind};
 use impedancegpt::rag::db::Database;
+use impedancegpt::report;
 use impedancegpt::scene::Scene;
+use impedancegpt::scenegen::random_layout;
+use rayon::prelude::*;
 use std::path::Path;
+
+/// The example sets of the brief (Table 1's hard and soft boxes).
+const HARD: ImpedanceParams = ImpedanceParams {
+    mass: 1.2,
+    stiffness: 8.5,
+    damping: 4.0,
+    force: 0.55,
+    separation: 0.35,
+};
+const SOFT: ImpedanceParams = ImpedanceParams {
+    mass: 5.0,
+    stiffness: 0.5,
+    damping: 1.5,
+    force: 0.3,
+    separation: 0.7,
+};
+/// "Near a person": within the controller's inner slow-down distance (m).
+const NEAR_PERSON_M: f64 = 0.6;
+/// Slack over the soft speed cap for the drones' tracking (m/s).
+const NEAR_PERSON_SLACK_MPS: f64 = 0.1;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -45,4 +72,108 @@ fn paper_scenarios_reach_the_goal_without_collision() {
             assert!(c >= 0.3, "{name}: {c} m from a human's body");
         }
     }
+}
+
+/// Peak horizontal speed of any airborne drone while within
+/// `NEAR_PERSON_M` of a person's body (0 when none came that close).
+fn peak_speed_near_people(scene: &Scene, f: &Flight) -> f64 {
+    let people: Vec<usize> = (0..scene.obstacles.len())
+        .filter(|&i| scene.obstacles[i].kind == ObstacleKind::Soft)
+        .collect();
+    let mut peak = 0.0_f64;
+    for samples in &f.outcome.trajectory.samples {
+        for s in samples {
+            if s.pos_m[2] <= report::AIRBORNE_MIN_Z_M {
+                continue;
+            }
+            let near = people.iter().any(|&i| {
+                let c = scene.obstacle_at(i, s.t_s);
+                let d = ((s.pos_m[0] - c.x).powi(2) + (s.pos_m[1] - c.y).powi(2)).sqrt();
+                d - scene.obstacles[i].radius < NEAR_PERSON_M
+            });
+            if near {
+                peak = peak.max(report::horizontal_speed_mps(s.vel_mps));
+            }
+        }
+    }
+    peak
+}
+
+/// Fly `scene` with the hard and the soft set: a report line, the problems
+/// found, and how many of the two flights came near a person.
+fn hard_vs_soft(name: &str, scene: &Scene) -> (String, Vec<String>, usize) {
+    let cfg = FlightConfig::default();
+    let hard = fly(scene, HARD, &cfg).expect("the mission sets up");
+    let soft = fly(scene, SOFT, &cfg).expect("the mission sets up");
+    let (h, s) = (&hard.metrics, &soft.metrics);
+    let (hn, sn) = (
+        peak_speed_near_people(scene, &hard),
+        peak_speed_near_people(scene, &soft),
+    );
+    let ratio = h.max_speed_followers_mps / s.max_speed_followers_mps;
+    let line = format!(
+        "{name}: peak follower hard {:.2} / soft {:.2} m/s (x{ratio:.2}); near people hard {hn:.2} / soft {sn:.2} m/s; \
+         soft clearance hard {} / soft {} m; time hard {:?} / soft {:?} s",
+        h.max_speed_followers_mps,
+        s.max_speed_followers_mps,
+        h.min_clearance_soft_m.map_or("-".into(), |c| format!("{c:.2}")),
+        s.min_clearance_soft_m.map_or("-".into(), |c| format!("{c:.2}")),
+        h.time_to_goal_s.map(|t| (t * 10.0).round() / 10.0),
+        s.time_to_goal_s.map(|t| (t * 10.0).round() / 10.0),
+    );
+    let mut bad = Vec::new();
+    for (which, f, near) in [("hard", &hard, hn), ("soft", &soft, sn)] {
+        if let Some(why) = &f.failure {
+            bad.push(format!("{name} {which}: {why}"));
+        }
+        if let Some(c) = f.metrics.min_clearance_soft_m.filter(|c| *c < 0.3) {
+            bad.push(format!("{name} {which}: {c:.3} m from a person's body"));
+        }
+        let cap = ControlConfig::default().soft_speed_mps + NEAR_PERSON_SLACK_MPS;
+        if near > cap {
+            bad.push(format!(
+                "{name} {which}: {near:.2} m/s near a person (cap {cap:.2})"
+            ));
+        }
+    }
+    // NaN (no follower moved) fails too.
+    if ratio.is_nan() || ratio < 1.3 {
+        bad.push(format!(
+            "{name}: hard/soft peak follower speed {ratio:.2} < 1.3"
+        ));
+    }
+    let near_flights = usize::from(hn > 0.0) + usize::from(sn > 0.0);
+    (line, bad, near_flights)
+}
+
+#[test]
+fn hard_flies_faster_than_soft_on_the_same_layout() {
+    let mut scenes: Vec<(String, Scene)> = [
+        "scenario-1-static-hard",
+        "scenario-2-static-soft",
+        "scenario-3-dynamic-hard",
+        "scenario-4-dynamic-soft",
+    ]
+    .iter()
+    .map(|n| (n.to_string(), scene(n)))
+    .collect();
+    for seed in 5000..5024u64 {
+        let s = random_layout(seed, 2 + 2 * (seed % 2) as u32);
+        scenes.push((format!("{}-n{}", s.name, s.swarm.followers), s));
+    }
+    let results: Vec<(String, Vec<String>, usize)> = scenes
+        .par_iter()
+        .map(|(name, s)| hard_vs_soft(name, s))
+        .collect();
+    let mut failures = Vec::new();
+    let mut near = 0;
+    for (line, bad, n) in results {
+        eprintln!("{line}");
+        failures.extend(bad);
+        near += n;
+    }
+    eprintln!("{near} flights came within {NEAR_PERSON_M} m of a person");
+    // The speed check near people must have been exercised.
+    assert!(near >= 3, "only {near} flights came near a person");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -503,7 +503,9 @@ async fn retrieve_image_carries_observed_and_gives_mixed_scenes_soft_params() {
     let out = tokio::task::spawn_blocking(move || {
         Command::new(env!("CARGO_BIN_EXE_impedancegpt"))
             .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .args(["retrieve", "--image", &img, "--start", "-0.9,0", "--goal", "0.9,0"])
+            .args([
+                "retrieve", "--image", &img, "--start", "-0.9,0", "--goal", "0.9,0",
+            ])
             .args(["--vlm-url", &url, "--vlm-retries", "1", "--json"])
             .env("IMPEDANCEGPT_VLM_API_KEY", KEY)
             .output()

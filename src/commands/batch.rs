@@ -6,12 +6,12 @@
 use crate::cli::GlobalArgs;
 use crate::commands::common::{load_retriever, Retriever};
 use crate::commands::describe::PerceptionFlags;
-use crate::perception;
 use crate::commands::retrieve::observed_json;
 use crate::commands::simulate::{choose_params_with, flight_json, write_outputs, Chosen};
 use crate::describe;
 use crate::error;
 use crate::flight::{self, FlightConfig};
+use crate::perception;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -41,8 +41,14 @@ pub struct BatchArgs {
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (k, n) = s.split_once('/').ok_or("expected K/N, e.g. 2/4")?;
-    let k: usize = k.trim().parse().map_err(|_| format!("K in {s:?} is not a number"))?;
-    let n: usize = n.trim().parse().map_err(|_| format!("N in {s:?} is not a number"))?;
+    let k: usize = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("K in {s:?} is not a number"))?;
+    let n: usize = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("N in {s:?} is not a number"))?;
     if n == 0 || k == 0 || k > n {
         return Err(format!("need 1 ≤ K ≤ N, got {k}/{n}"));
     }
@@ -139,15 +145,17 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     let bar = (std::io::stderr().is_terminal() && !global.quiet).then(|| {
         let b = indicatif::ProgressBar::new(selected.len() as u64);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} jobs, {elapsed} (eta {eta}) {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} jobs, {elapsed} (eta {eta}) {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b
     });
     let mut sink: Box<dyn Write> = match &args.out {
-        Some(p) => Box::new(std::io::BufWriter::new(std::fs::File::create(p).map_err(|e| {
-            error::input(anyhow::anyhow!("{}: cannot create: {e}", p.display()))
-        })?)),
+        Some(p) => Box::new(std::io::BufWriter::new(std::fs::File::create(p).map_err(
+            |e| error::input(anyhow::anyhow!("{}: cannot create: {e}", p.display())),
+        )?)),
         None => Box::new(std::io::stdout().lock()),
     };
     let (tx, rx) = mpsc::channel::<(usize, Value)>();
@@ -159,14 +167,17 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         let selected = &selected;
         s.spawn(move || {
             pool.install(|| {
-                selected.par_iter().enumerate().for_each_with(tx, |tx, (slot, (i, v))| {
-                    let id = job_id(v, *i);
-                    let line = match run_job(v, base, retriever, global, &args.perception) {
-                        Ok(result) => json!({ "id": id, "ok": true, "result": result }),
-                        Err(e) => json!({ "id": id, "ok": false, "error": format!("{e:#}") }),
-                    };
-                    let _ = tx.send((slot, line));
-                });
+                selected
+                    .par_iter()
+                    .enumerate()
+                    .for_each_with(tx, |tx, (slot, (i, v))| {
+                        let id = job_id(v, *i);
+                        let line = match run_job(v, base, retriever, global, &args.perception) {
+                            Ok(result) => json!({ "id": id, "ok": true, "result": result }),
+                            Err(e) => json!({ "id": id, "ok": false, "error": format!("{e:#}") }),
+                        };
+                        let _ = tx.send((slot, line));
+                    });
             });
         });
         // Print in job order as results arrive.
@@ -210,7 +221,8 @@ fn run_job(
     global: &GlobalArgs,
     vlm: &PerceptionFlags,
 ) -> anyhow::Result<Value> {
-    let job: Job = serde_json::from_value(v.clone()).map_err(|e| anyhow::anyhow!("bad job: {e}"))?;
+    let job: Job =
+        serde_json::from_value(v.clone()).map_err(|e| anyhow::anyhow!("bad job: {e}"))?;
     match job {
         Job::Retrieve {
             text,
@@ -237,9 +249,9 @@ fn run_job(
                     let p = perception::perceive(&opts).map_err(|e| e.into_cli())?;
                     (p.description.clone(), Some(perception::observed_json(&p)))
                 }
-                _ => anyhow::bail!(
-                    "a retrieve job needs exactly one of `text`, `scene` or `image`"
-                ),
+                _ => {
+                    anyhow::bail!("a retrieve job needs exactly one of `text`, `scene` or `image`")
+                }
             };
             let res = r.query(&query, top_k.unwrap_or(3))?;
             let mut out = r.json(&query, &res);
@@ -272,7 +284,14 @@ fn run_job(
             };
             let Chosen { params, retrieval } =
                 choose_params_with(&params_spec, &scene, global, retriever)?;
-            let f = flight::fly(&scene, params, &FlightConfig { seed, ..Default::default() })?;
+            let f = flight::fly(
+                &scene,
+                params,
+                &FlightConfig {
+                    seed,
+                    ..Default::default()
+                },
+            )?;
             let dir = out
                 .map(|o| resolve(base, &o))
                 .unwrap_or_else(|| PathBuf::from("out").join("batch").join(&id));

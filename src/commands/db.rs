@@ -86,7 +86,10 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     let mut scenarios = Vec::with_capacity(designs.len());
     for d in &designs {
         let scene_path = args.scenes_dir.join(format!("{}.json", d.id));
-        write_file(&scene_path, &(serde_json::to_string_pretty(&d.scene)? + "\n"))?;
+        write_file(
+            &scene_path,
+            &(serde_json::to_string_pretty(&d.scene)? + "\n"),
+        )?;
         scenarios.push(Scenario {
             id: d.id.clone(),
             description: describe::description(&d.features),

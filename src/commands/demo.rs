@@ -107,8 +107,18 @@ fn table(rows: &[Row], flights: &[flight::Flight]) -> String {
     let mut s = String::new();
     s.push_str(&format!(
         "\n{:<25} {:<18} {:>5} {:>5} {:>6} {:>7} {:>7} {:>7} {:>7} {:>6} {:>5}  {}\n",
-        "scenario", "retrieved", "k", "m", "c (m)", "vL m/s", "vF m/s", "hard m", "soft m",
-        "goal s", "coll", "result"
+        "scenario",
+        "retrieved",
+        "k",
+        "m",
+        "c (m)",
+        "vL m/s",
+        "vF m/s",
+        "hard m",
+        "soft m",
+        "goal s",
+        "coll",
+        "result"
     ));
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.2}"));
     for ((scene, p, r), f) in rows.iter().zip(flights) {

@@ -10,8 +10,8 @@ pub mod describe;
 pub mod embed;
 pub mod model;
 pub mod retrieve;
-pub mod simulate;
 pub mod sim;
+pub mod simulate;
 
 use crate::cli::{Cli, Command};
 

@@ -4,9 +4,9 @@
 use crate::cli::GlobalArgs;
 use crate::commands::common::load_retriever;
 use crate::commands::describe::{parse_xy, PerceptionFlags};
-use crate::perception;
 use crate::describe;
 use crate::error;
+use crate::perception;
 use crate::scene::Scene;
 use clap::ArgGroup;
 use serde_json::json;
@@ -53,9 +53,8 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         }
         vec![t.clone()]
     } else if let Some(f) = &args.text_file {
-        let content = std::fs::read_to_string(f).map_err(|e| {
-            error::input(anyhow::anyhow!("{}: cannot read: {e}", f.display()))
-        })?;
+        let content = std::fs::read_to_string(f)
+            .map_err(|e| error::input(anyhow::anyhow!("{}: cannot read: {e}", f.display())))?;
         let lines: Vec<String> = content
             .lines()
             .map(str::trim)

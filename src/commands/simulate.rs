@@ -183,11 +183,26 @@ pub fn write_outputs(
     }
     let (svg, png) = (dir.join("trajectory.svg"), dir.join("trajectory.png"));
     let (ssvg, spng) = (dir.join("speed.svg"), dir.join("speed.png"));
-    let status = if f.succeeded() { "goal reached" } else { "FAILED" };
-    report::plot_top_down(scene, traj, &format!("{} — {status}", scene.name), &svg, &png)
-        .with_context(|| format!("plotting {}", svg.display()))?;
-    report::plot_speeds(traj, &format!("{}: speed of each drone", scene.name), &ssvg, &spng)
-        .with_context(|| format!("plotting {}", ssvg.display()))?;
+    let status = if f.succeeded() {
+        "goal reached"
+    } else {
+        "FAILED"
+    };
+    report::plot_top_down(
+        scene,
+        traj,
+        &format!("{} — {status}", scene.name),
+        &svg,
+        &png,
+    )
+    .with_context(|| format!("plotting {}", svg.display()))?;
+    report::plot_speeds(
+        traj,
+        &format!("{}: speed of each drone", scene.name),
+        &ssvg,
+        &spng,
+    )
+    .with_context(|| format!("plotting {}", ssvg.display()))?;
     Ok(Outputs {
         trajectory: csv,
         plot: Some(svg),
@@ -294,7 +309,11 @@ fn human(scene: &Scene, c: &Chosen, f: &flight::Flight, out: &Outputs) -> String
         out.trajectory.display(),
     );
     if let (Some(a), Some(b)) = (&out.plot_png, &out.speed_plot_png) {
-        s.push_str(&format!("plots:        {} , {}\n", a.display(), b.display()));
+        s.push_str(&format!(
+            "plots:        {} , {}\n",
+            a.display(),
+            b.display()
+        ));
     }
     s
 }

@@ -14,11 +14,17 @@
 //!     ctl.tick(&TickInput { t_s, dt_s, leader, followers: &f, goal_m: scene.goal_at(t_s),
 //!                           obstacles: &obstacles, arena: &scene.arena }, &mut out);
 //!     send Setpoint::Position { pos_m: out.targets_m[i], .. } to drone i (0 = leader)
+//! before a high-level landing: ctl.hold_tick(&input, &mut out) until every
+//!     drone rests at out.ref_pos_m[i] (references stopped, stage 8)
 //! ```
-//! `out.targets_m[i]` is a smooth *reference*, integrated from the previous
-//! reference (never a jump off the measured position); a real Crazyflie's
-//! position setpoint has no velocity feed-forward, so the onboard PID tracks
-//! this point directly. `out.ref_vel_mps` is the reference's velocity. The
+//! Each drone has a smooth *reference* (`out.ref_pos_m[i]`), integrated from
+//! the previous reference (never a jump off the measured position), with
+//! velocity `out.ref_vel_mps[i]`. A real Crazyflie's position setpoint has no
+//! velocity feed-forward, so the onboard PID trails a moving setpoint (by
+//! D/P = 0.5 s for the DSL PID) and, in a long cruise, winds up its position
+//! integral; the setpoint sent, `out.targets_m[i]`, is the reference less
+//! that integral's estimated pull (stage 8), so drones stop on their
+//! references instead of overshooting them. The
 //! gate's posts are only obstacles here: to make the swarm pass *between*
 //! them, a mission sends a point beyond the gate as an intermediate goal.
 //!
@@ -75,7 +81,15 @@
 //!    speed limit on the step, projection out of every obstacle's radius +
 //!    clearance (0.10 m hard, 0.34 m soft, + its approach × 0.25 s) and of
 //!    the other references' gap discs, geofence (arena − margin, ceiling −
-//!    margin), and no NaN: a non-finite result holds the last good target.
+//!    margin; the velocity toward a side is at most `fence_brake_per_s` ×
+//!    the distance to it, so references slow down before the fence), and
+//!    no NaN: a non-finite result holds the last good target.
+//! 8. **Onboard integral compensation**: the controller integrates each
+//!    drone's setpoint − measured position (trapezoid, clipped like the
+//!    onboard PID) and sends setpoint = reference − `onboard_i_per_s` × that
+//!    estimate, then makes it safe like a reference (fence, obstacle keep-out
+//!    discs). Its pull is small (≤ 0.25 m) and slow (an integral), so the
+//!    setpoints of drones flying together move together.
 
 pub mod apf;
 pub mod config;
@@ -128,8 +142,13 @@ pub struct TickInput<'a> {
 /// What one tick produces, indexed [leader, follower 0, follower 1, …].
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TickOutput {
-    /// Position setpoints (m): the references the drones track.
+    /// Position setpoints (m): each reference less the estimated pull of
+    /// its drone's onboard integral (stage 8), inside the fence and outside
+    /// every obstacle's keep-out disc (the reference itself when
+    /// `onboard_i_per_s` is 0).
     pub targets_m: Vec<Vector3<f64>>,
+    /// The references (m): where the drones should be now.
+    pub ref_pos_m: Vec<Vector3<f64>>,
     /// The references' velocities (m/s).
     pub ref_vel_mps: Vec<Vector3<f64>>,
     /// Current obstacle-link deflection of each target (m); 0 for the leader.

@@ -2,7 +2,8 @@
 //! on the step, projection out of every obstacle's keep-out disc (radius +
 //! clearance), the geofence (arena shrunk by a margin; altitude below the
 //! ceiling) and a NaN guard that holds the last good target. Also the
-//! velocity-level fence guard that lets a reference slide along the fence.
+//! velocity-level fence guard that lets a reference slide along the fence
+//! and brakes it as it nears a side.
 //! Owns no state; it must not plan (it only ever moves a target the least it
 //! can to make it safe).
 
@@ -55,13 +56,35 @@ impl Fence {
 
     /// Drop the components of `v` that would carry `p` out through a side
     /// of the fence it touches, so a reference slides along the fence.
-    pub fn guard_velocity(&self, p: Vector2<f64>, mut v: Vector2<f64>) -> Vector2<f64> {
+    pub fn guard_velocity(&self, p: Vector2<f64>, v: Vector2<f64>) -> Vector2<f64> {
+        self.brake_velocity(p, v, f64::INFINITY)
+    }
+
+    /// Like [`Fence::guard_velocity`], and also cap the component of `v`
+    /// toward each side at `gain_per_s` × the distance to that side, so a
+    /// reference slows down smoothly (exponentially) as it nears the fence
+    /// instead of stopping dead on it, which the drone would overshoot.
+    pub fn brake_velocity(
+        &self,
+        p: Vector2<f64>,
+        mut v: Vector2<f64>,
+        gain_per_s: f64,
+    ) -> Vector2<f64> {
         const TOUCH_M: f64 = 1e-6;
         for a in 0..2 {
-            if (p[a] <= self.min_m[a] + TOUCH_M && v[a] < 0.0)
-                || (p[a] >= self.max_m[a] - TOUCH_M && v[a] > 0.0)
-            {
-                v[a] = 0.0;
+            let (to_min, to_max) = (p[a] - self.min_m[a], self.max_m[a] - p[a]);
+            if v[a] < 0.0 {
+                v[a] = if to_min <= TOUCH_M {
+                    0.0
+                } else {
+                    v[a].max(-gain_per_s * to_min)
+                };
+            } else if v[a] > 0.0 {
+                v[a] = if to_max <= TOUCH_M {
+                    0.0
+                } else {
+                    v[a].min(gain_per_s * to_max)
+                };
             }
         }
         v
@@ -157,6 +180,11 @@ mod tests {
         assert!((f.z_m - 1.7).abs() < 1e-12);
         let v = f.guard_velocity(Vector2::new(0.9, 0.0), Vector2::new(1.0, 1.0));
         assert_eq!(v, Vector2::new(0.0, 1.0));
+        // Braking: the speed toward a side is at most gain × the distance.
+        let v = f.brake_velocity(Vector2::new(0.7, -0.85), Vector2::new(1.0, -1.0), 2.0);
+        assert!((v - Vector2::new(0.4, -0.1)).norm() < 1e-12, "{v:?}");
+        let v = f.brake_velocity(Vector2::new(0.7, 0.0), Vector2::new(-1.0, 0.5), 2.0);
+        assert_eq!(v, Vector2::new(-1.0, 0.5));
     }
 
     #[test]

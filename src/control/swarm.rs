@@ -56,6 +56,14 @@ pub struct SwarmController {
     near: Vec<ObstacleView>,
     discs: Vec<Disc>,
     staged: Vec<Ref>,
+    /// Stage 8, [leader, followers…]: the estimate of each drone's onboard
+    /// position-error integral (m·s), the drone's last measured position and
+    /// the setpoint last sent (the reference less the integral's pull).
+    onboard_i: Vec<Vector2<f64>>,
+    last_meas: Vec<Option<Vector2<f64>>>,
+    setpoints: Vec<Vector2<f64>>,
+    /// Where `hold_tick` holds each drone.
+    hold_pts: Vec<Vector2<f64>>,
 }
 
 impl SwarmController {
@@ -112,6 +120,9 @@ impl SwarmController {
             p: leader_start_m,
             v: Vector2::zeros(),
         };
+        let setpoints = std::iter::once(leader_start_m)
+            .chain(slots.iter().map(|o| leader_start_m + o))
+            .collect();
         Ok(SwarmController {
             cfg,
             params,
@@ -144,6 +155,10 @@ impl SwarmController {
             drone_grid: Grid::new(),
             near: Vec::new(),
             discs: Vec::new(),
+            onboard_i: vec![Vector2::zeros(); followers + 1],
+            last_meas: vec![None; followers + 1],
+            setpoints,
+            hold_pts: Vec::with_capacity(followers + 1),
         })
     }
 
@@ -201,6 +216,7 @@ impl SwarmController {
         if !self.started {
             self.start(inp);
         }
+        self.observe(inp, dt);
         self.leash(inp);
         let goal = self.goal(inp, &fence, dt);
         self.index_obstacles(inp.obstacles);
@@ -219,6 +235,7 @@ impl SwarmController {
         for (r, s) in self.followers.iter_mut().zip(self.staged.drain(..)) {
             *r = s;
         }
+        self.compensate(inp, &fence);
         self.write(out, &fence, inp.t_s, true);
     }
 
@@ -260,6 +277,11 @@ impl SwarmController {
             };
             self.links[i].saturate(self.cfg.max_stretch_m);
         }
+        self.setpoints.clear();
+        self.setpoints.push(self.leader.p);
+        self.setpoints.extend(self.followers.iter().map(|r| r.p));
+        self.onboard_i.fill(Vector2::zeros());
+        self.last_meas.fill(None);
     }
 
     /// Keep every reference within `leash_m` of its measured drone.
@@ -381,7 +403,10 @@ impl SwarmController {
         self.leader_plan_v = plan;
         let mut v = plan + self.separation_push(0, prev.p);
         v = apf::guard_velocity(&cfg, prev.p, v, inp.obstacles);
-        v = cap_norm(fence.guard_velocity(prev.p, v), cfg.safety_speed_mps);
+        v = cap_norm(
+            fence.brake_velocity(prev.p, v, cfg.fence_brake_per_s),
+            cfg.safety_speed_mps,
+        );
         self.discs.clear();
         for o in inp.obstacles {
             self.discs.push(keep_out(&cfg, o, prev.p));
@@ -443,7 +468,10 @@ impl SwarmController {
         v = cap_norm(v, cap);
         v = prev.v + cap_norm(v - prev.v, 1.5 * cfg.max_accel_mps2 * dt);
         v = apf::guard_velocity(&cfg, prev.p, v, &self.near);
-        v = cap_norm(fence.guard_velocity(prev.p, v), cfg.safety_speed_mps);
+        v = cap_norm(
+            fence.brake_velocity(prev.p, v, cfg.fence_brake_per_s),
+            cfg.safety_speed_mps,
+        );
         let p = safety::safe_target(
             prev.p,
             prev.p + v * dt,
@@ -536,9 +564,112 @@ impl SwarmController {
         push
     }
 
+    /// Hold the swarm still before a high-level landing (after the goal was
+    /// reached): the references stop where they are and each drone is
+    /// brought to rest one onboard-integral pull (see `onboard_i_per_s`)
+    /// short of its reference, because a landing planned from where the
+    /// drone hovers hands it to a trajectory that the wound-up integral
+    /// then carries that pull further: so it lands on its reference.
+    /// `out.ref_pos_m` holds where each drone is held; `out.targets_m` the
+    /// setpoints (reference − 2 × pull), both made safe like any target.
+    pub fn hold_tick(&mut self, inp: &TickInput, out: &mut TickOutput) {
+        let fence = Fence::new(
+            inp.arena,
+            self.cfg.geofence_margin_m,
+            self.cfg.ceiling_margin_m,
+            self.altitude_m,
+        );
+        let dt = inp.dt_s;
+        let usable = dt.is_finite() && dt > 0.0 && dt <= 1.0 && inp.t_s.is_finite();
+        if !usable || !self.started {
+            self.write(out, &fence, inp.t_s, false);
+            return;
+        }
+        self.observe(inp, dt);
+        self.leader.v = Vector2::zeros();
+        for r in &mut self.followers {
+            r.v = Vector2::zeros();
+        }
+        let ratio = self.cfg.onboard_i_per_s;
+        let n = self.followers.len() + 1;
+        self.hold_pts.clear();
+        for i in 0..n {
+            let r = if i == 0 {
+                self.leader.p
+            } else {
+                self.followers[i - 1].p
+            };
+            let pull = self.onboard_i.get(i).copied().unwrap_or_default() * ratio;
+            self.gather(inp.obstacles, r);
+            let safe = |to: Vector2<f64>, discs: &[Disc]| {
+                safety::safe_target(r, to, 1.0, (to - r).norm(), discs, &fence)
+            };
+            self.hold_pts.push(safe(r - pull, &self.discs));
+            self.setpoints[i] = safe(r - pull * 2.0, &self.discs);
+        }
+        self.write(out, &fence, inp.t_s, true);
+        for (o, h) in out.ref_pos_m.iter_mut().zip(&self.hold_pts) {
+            o.x = h.x;
+            o.y = h.y;
+        }
+    }
+
+    /// Stage 8, first half: integrate what each drone's onboard controller
+    /// has integrated since the last tick, the setpoint it held minus its
+    /// position (trapezoid over the two measurements), clipped as it clips.
+    fn observe(&mut self, inp: &TickInput, dt: f64) {
+        let n = self.followers.len() + 1;
+        self.onboard_i.resize(n, Vector2::zeros());
+        self.last_meas.resize(n, None);
+        let clip = self.cfg.onboard_i_clip_m_s;
+        for i in 0..n {
+            let meas = if i == 0 {
+                xy(&inp.leader.pos_m)
+            } else {
+                inp.followers.get(i - 1).and_then(|s| xy(&s.pos_m))
+            };
+            if let (Some(now), Some(before), Some(sp)) =
+                (meas, self.last_meas[i], self.setpoints.get(i))
+            {
+                let e = sp - (now + before) * 0.5;
+                let acc = (self.onboard_i[i] + e * dt).map(|v| v.clamp(-clip, clip));
+                if acc.x.is_finite() && acc.y.is_finite() {
+                    self.onboard_i[i] = acc;
+                }
+            }
+            self.last_meas[i] = meas;
+        }
+    }
+
+    /// Stage 8, second half: each setpoint is its reference less the pull
+    /// of the drone's onboard integral (`onboard_i_per_s` × the estimate), so
+    /// the drone settles on the reference instead of overshooting it; then
+    /// made safe from the reference (fence, obstacle keep-out discs).
+    fn compensate(&mut self, inp: &TickInput, fence: &Fence) {
+        let ratio = self.cfg.onboard_i_per_s;
+        let n = self.followers.len() + 1;
+        self.setpoints.resize(n, Vector2::zeros());
+        for i in 0..n {
+            let r = if i == 0 {
+                self.leader
+            } else {
+                self.followers[i - 1]
+            };
+            let pull = self.onboard_i.get(i).copied().unwrap_or_default() * ratio;
+            if pull.norm() < 1e-9 {
+                self.setpoints[i] = r.p;
+                continue;
+            }
+            self.gather(inp.obstacles, r.p);
+            self.setpoints[i] =
+                safety::safe_target(r.p, r.p - pull, 1.0, pull.norm(), &self.discs, fence);
+        }
+    }
+
     fn write(&self, out: &mut TickOutput, fence: &Fence, t_s: f64, fresh: bool) {
         let n = self.followers.len() + 1;
         out.targets_m.clear();
+        out.ref_pos_m.clear();
         out.ref_vel_mps.clear();
         out.deflection_m.clear();
         out.stretch_m.clear();
@@ -550,8 +681,10 @@ impl SwarmController {
                 .zip(self.links.iter().zip(&self.deflections))
                 .map(|(r, ld)| (r, Some(ld))),
         );
-        for (r, ld) in all {
-            out.targets_m.push(Vector3::new(r.p.x, r.p.y, z));
+        for (i, (r, ld)) in all.enumerate() {
+            let sp = self.setpoints.get(i).copied().unwrap_or(r.p);
+            out.targets_m.push(Vector3::new(sp.x, sp.y, z));
+            out.ref_pos_m.push(Vector3::new(r.p.x, r.p.y, z));
             out.ref_vel_mps.push(Vector3::new(r.v.x, r.v.y, 0.0));
             let (defl, stretch) =
                 ld.map_or((0.0, 0.0), |(l, d)| (d.offset_m().norm(), l.x_m.norm()));

@@ -297,3 +297,85 @@ mod whole_box {
         }
     }
 }
+
+/// Drones that hover a constant 0.2 m short (−x) of the setpoint they were
+/// sent, as a drone does whose onboard integral still has to build up.
+fn lagging_ticks(ctl: &mut SwarmController, n: usize, ticks: usize, hold: bool) -> TickOutput {
+    let a = arena();
+    let lag = Vector3::new(-0.2, 0.0, 0.0);
+    let mut sent: Vec<Vector3<f64>> = ctl
+        .start_positions(&a)
+        .into_iter()
+        .map(|p| Vector3::new(p.x, p.y, 1.0))
+        .collect();
+    let mut out = TickOutput::default();
+    for k in 0..ticks {
+        let pos: Vec<Vector3<f64>> = sent.iter().map(|p| p + lag).collect();
+        let followers: Vec<AgentState> = pos[1..].iter().map(|p| agent(*p)).collect();
+        let inp = TickInput {
+            t_s: k as f64 / 48.0,
+            dt_s: 1.0 / 48.0,
+            leader: agent(pos[0]),
+            followers: &followers,
+            goal_m: Vector2::zeros(),
+            obstacles: &[],
+            arena: &a,
+        };
+        if hold {
+            ctl.hold_tick(&inp, &mut out);
+        } else {
+            ctl.tick(&inp, &mut out);
+        }
+        assert_eq!(out.targets_m.len(), n + 1);
+        sent.copy_from_slice(&out.targets_m);
+    }
+    out
+}
+
+#[test]
+fn setpoints_cancel_the_estimated_onboard_integral() {
+    let cfg = ControlConfig::default();
+    let mut ctl = SwarmController::new(HARD, 2, cfg, Vector2::zeros(), 1.0).unwrap();
+    // The estimate integrates the 0.2 m error from the second tick on
+    // (less the little the references drift, as the drones start off them).
+    let ticks = 96;
+    let out = lagging_ticks(&mut ctl, 2, ticks, false);
+    let integral = 0.2 * (ticks - 1) as f64 / 48.0;
+    for (t, r) in out.targets_m.iter().zip(&out.ref_pos_m) {
+        let want = r.x - cfg.onboard_i_per_s * integral;
+        assert!((t.x - want).abs() < 1e-3, "{} vs {want}", t.x);
+        assert!((t.y - r.y).abs() < 1e-12);
+    }
+    // Clipped as the onboard PID clips it: the pull never exceeds ratio × clip.
+    let out = lagging_ticks(&mut ctl, 2, 48 * 30, false);
+    for (t, r) in out.targets_m.iter().zip(&out.ref_pos_m) {
+        let pull = r.x - t.x;
+        let max = cfg.onboard_i_per_s * cfg.onboard_i_clip_m_s;
+        assert!(pull > 0.0 && pull <= max + 1e-9, "{pull}");
+    }
+    // Without the compensation the setpoints are the references.
+    let cfg0 = ControlConfig {
+        onboard_i_per_s: 0.0,
+        ..cfg
+    };
+    let mut ctl = SwarmController::new(HARD, 2, cfg0, Vector2::zeros(), 1.0).unwrap();
+    let out = lagging_ticks(&mut ctl, 2, ticks, false);
+    assert_eq!(out.targets_m, out.ref_pos_m);
+}
+
+#[test]
+fn hold_stops_the_references_and_leads_the_landing_drift() {
+    let cfg = ControlConfig::default();
+    let mut ctl = SwarmController::new(HARD, 2, cfg, Vector2::zeros(), 1.0).unwrap();
+    let before = lagging_ticks(&mut ctl, 2, 96, false);
+    let held = lagging_ticks(&mut ctl, 2, 1, true);
+    for i in 0..3 {
+        let r = before.ref_pos_m[i];
+        let pull = r.x - before.targets_m[i].x;
+        assert!(pull > 0.01, "{pull}");
+        // Held one pull short of the reference, the setpoint one more short.
+        assert!((held.ref_pos_m[i].x - (r.x - pull)).abs() < 0.01);
+        assert!((held.targets_m[i].x - (r.x - 2.0 * pull)).abs() < 0.02);
+        assert_eq!(held.ref_vel_mps[i], Vector3::zeros());
+    }
+}

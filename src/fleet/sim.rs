@@ -11,9 +11,6 @@ use crate::sim::{Contact, SimConfig, SimError, SimSwarm, World};
 use nalgebra::Vector3;
 use std::collections::HashSet;
 
-/// Contacts are checked every this many physics steps (1 = every step).
-const CONTACT_EVERY: u64 = 1;
-
 pub struct SimFleet {
     scene: Scene,
     swarm: SimSwarm,
@@ -68,7 +65,9 @@ impl SimFleet {
         self.touching_now.clear();
         for c in &self.contacts {
             let (key, drones, what) = match *c {
-                Contact::Obstacle { drone, obstacle, .. } => (
+                Contact::Obstacle {
+                    drone, obstacle, ..
+                } => (
                     (drone, obstacle, 0u8),
                     [Some(drone), None],
                     format!("drone {drone} hit obstacle {obstacle}"),
@@ -84,10 +83,7 @@ impl SimFleet {
                     format!("drones {a} and {b} touched"),
                 ),
             };
-            let airborne = drones
-                .iter()
-                .flatten()
-                .any(|&d| self.positions[d].z > 0.05);
+            let airborne = drones.iter().flatten().any(|&d| self.positions[d].z > 0.05);
             if !airborne {
                 continue;
             }
@@ -212,9 +208,7 @@ impl Fleet for SimFleet {
                 Err(e) => return Err(FleetError::Invalid(e.to_string())),
             }
             self.steps += 1;
-            if self.steps % CONTACT_EVERY == 0 {
-                self.check_contacts(self.now_s());
-            }
+            self.check_contacts(self.now_s());
         }
         Ok(())
     }

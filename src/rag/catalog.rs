@@ -33,10 +33,22 @@ const STAND_RADIUS_M: f64 = 0.10;
 /// obstacles either close or wide.
 fn static_layouts() -> Vec<(Side, Side)> {
     let options = [
-        Side { n: 0, spacing: None },
-        Side { n: 1, spacing: None },
-        Side { n: 2, spacing: Some(Spacing::Close) },
-        Side { n: 2, spacing: Some(Spacing::Wide) },
+        Side {
+            n: 0,
+            spacing: None,
+        },
+        Side {
+            n: 1,
+            spacing: None,
+        },
+        Side {
+            n: 2,
+            spacing: Some(Spacing::Close),
+        },
+        Side {
+            n: 2,
+            spacing: Some(Spacing::Wide),
+        },
     ];
     let mut out = Vec::new();
     for b in options {
@@ -178,10 +190,22 @@ pub fn designs() -> Vec<Design> {
             });
         }
     }
-    let one = Side { n: 1, spacing: None };
-    let none = Side { n: 0, spacing: None };
-    let close = Side { n: 2, spacing: Some(Spacing::Close) };
-    let wide = Side { n: 2, spacing: Some(Spacing::Wide) };
+    let one = Side {
+        n: 1,
+        spacing: None,
+    };
+    let none = Side {
+        n: 0,
+        spacing: None,
+    };
+    let close = Side {
+        n: 2,
+        spacing: Some(Spacing::Close),
+    };
+    let wide = Side {
+        n: 2,
+        spacing: Some(Spacing::Wide),
+    };
     let dynamic = [
         (SceneKind::Soft, one, none, true, false),
         (SceneKind::Soft, close, none, true, false),
@@ -257,10 +281,20 @@ mod tests {
         assert_eq!(d.len(), 40);
         let ids: HashSet<_> = d.iter().map(|s| s.id.clone()).collect();
         assert_eq!(ids.len(), 40);
-        let texts: HashSet<_> = d.iter().map(|s| describe::description(&s.features)).collect();
+        let texts: HashSet<_> = d
+            .iter()
+            .map(|s| describe::description(&s.features))
+            .collect();
         assert_eq!(texts.len(), 40, "descriptions must be distinct");
-        let statics = d.iter().filter(|s| !s.features.moving && !s.features.moving_goal);
-        assert_eq!(statics.filter(|s| s.features.kind != Some(SceneKind::Mixed)).count(), 30);
+        let statics = d
+            .iter()
+            .filter(|s| !s.features.moving && !s.features.moving_goal);
+        assert_eq!(
+            statics
+                .filter(|s| s.features.kind != Some(SceneKind::Mixed))
+                .count(),
+            30
+        );
         for s in &d {
             s.scene.validate().unwrap();
             let p = provisional_params(&s.features);

@@ -19,7 +19,10 @@ pub fn default_paths() -> Vec<std::path::PathBuf> {
     if let Some(d) = dirs::data_dir() {
         out.push(d.join("impedancegpt").join("scenarios.json"));
     }
-    if let Some(dir) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf)) {
+    if let Some(dir) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_path_buf))
+    {
         out.push(dir.join("scenarios.json"));
     }
     out
@@ -124,7 +127,10 @@ impl Database {
     /// Structural rules; the error is (field, message).
     pub fn validate(&self) -> Result<(), (String, String)> {
         if self.version != 1 {
-            return Err(("version".into(), format!("must be 1, found {}", self.version)));
+            return Err((
+                "version".into(),
+                format!("must be 1, found {}", self.version),
+            ));
         }
         if self.embedding.dim != EMBEDDING_DIM {
             return Err((
@@ -139,8 +145,7 @@ impl Database {
         for (i, s) in self.scenarios.iter().enumerate() {
             let field = |name: &str| format!("scenarios[{i}] ({}).{name}", s.id);
             let id_ok = !s.id.is_empty()
-                && s
-                    .id
+                && s.id
                     .bytes()
                     .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-');
             if !id_ok {
@@ -153,10 +158,7 @@ impl Database {
                 return Err((field("description"), "must not be empty".into()));
             }
             let Some(kind) = s.features.kind else {
-                return Err((
-                    field("features.kind"),
-                    "must be hard, soft or mixed".into(),
-                ));
+                return Err((field("features.kind"), "must be hard, soft or mixed".into()));
             };
             if let Err(e) = s.params.check(kind.range_kind()) {
                 return Err((field(&format!("params.{}", e.field)), e.to_string()));
@@ -220,12 +222,20 @@ mod tests {
             field_of(&sample().replace("\"hard-b1\"", "\"Hard_1\"")),
             "scenarios[0] (Hard_1).id"
         );
-        assert_eq!(field_of(&sample().replace("\"version\": 1", "\"version\": 3")), "version");
-        assert!(field_of(&sample().replace("\"mass\": 1.2", "\"mass\": NaN")).contains("not a valid"));
+        assert_eq!(
+            field_of(&sample().replace("\"version\": 1", "\"version\": 3")),
+            "version"
+        );
+        assert!(
+            field_of(&sample().replace("\"mass\": 1.2", "\"mass\": NaN")).contains("not a valid")
+        );
         assert!(field_of(&sample().replace("\"id\"", "\"idx\"")).contains("unknown field"));
         let two = sample().replace("} ] }", "}, { \"id\": \"hard-b1\", \"description\": \"e\", \"features\": { \"kind\": \"soft\", \"before_gate\": 1, \"after_gate\": 0, \"spacing_before\": null, \"spacing_after\": null, \"moving\": false }, \"params\": { \"mass\": 5, \"stiffness\": 0.5, \"damping\": 1.5, \"force\": 0.3, \"separation\": 0.7 }, \"provenance\": { \"method\": \"provisional\" } } ] }");
         assert_eq!(field_of(&two), "scenarios[1] (hard-b1).id");
-        let emb = sample().replace("\"provenance\"", "\"embedding\": [0.1, 0.2], \"provenance\"");
+        let emb = sample().replace(
+            "\"provenance\"",
+            "\"embedding\": [0.1, 0.2], \"provenance\"",
+        );
         assert_eq!(field_of(&emb), "scenarios[0] (hard-b1).embedding");
     }
 }

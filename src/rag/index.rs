@@ -52,7 +52,11 @@ pub fn build_index(
             db.scenarios.iter().filter_map(|s| s.embedding.as_deref()),
         ));
     }
-    let texts: Vec<&str> = db.scenarios.iter().map(|s| s.description.as_str()).collect();
+    let texts: Vec<&str> = db
+        .scenarios
+        .iter()
+        .map(|s| s.description.as_str())
+        .collect();
     let fresh = embedder.embed_many(&texts).map_err(|e| {
         invalid(
             "scenarios[].description".into(),

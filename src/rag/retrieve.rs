@@ -148,7 +148,9 @@ mod tests {
         let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
         let mut v: Vec<f32> = (0..EMBEDDING_DIM)
             .map(|_| {
-                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 ((x >> 33) as f32 / (1u64 << 31) as f32) - 0.5
             })
             .collect();
@@ -167,10 +169,16 @@ mod tests {
             assert!(m[0].distance < 1e-10);
             assert!(m[1].distance >= m[0].distance && m[2].distance >= m[1].distance);
         }
-        assert!(matches!(index.search(&[0.0; 3], 1), Err(RetrieveError::QueryDim(3))));
+        assert!(matches!(
+            index.search(&[0.0; 3], 1),
+            Err(RetrieveError::QueryDim(3))
+        ));
         let mut nan = rows[0].clone();
         nan[5] = f32::NAN;
-        assert!(matches!(index.search(&nan, 1), Err(RetrieveError::QueryNotFinite)));
+        assert!(matches!(
+            index.search(&nan, 1),
+            Err(RetrieveError::QueryNotFinite)
+        ));
     }
 
     proptest! {

@@ -1,0 +1,258 @@
+//! The whole mission on seeded random layouts (`impedancegpt::scenegen`) in
+//! the full simulator (`flight::fly`: cf2x model, onboard PID and commander,
+//! pyb physics at 240 Hz, setpoints at 48 Hz, contacts at every physics
+//! step), with the parameters the real retrieval pipeline picks: each scene
+//! is described (`describe`), embedded with the real model and matched
+//! against scenarios.json. Every flight must reach the goal without a
+//! contact, keep every drone ≥ 0.3 m from every person's body, and keep
+//! every drone's centre inside the arena.
+//!
+//! 200 layouts × {2, 4} followers by default; `MISSION_LAYOUTS=N` runs more
+//! (`MISSION_SEED0=S` starts at another seed). `MISSION_DUMP=DIR` writes the
+//! scene, trajectory CSV and top-down plot of every failed flight there (of
+//! every flight with `MISSION_DUMP_ALL=1`). Also reported, not asserted: how
+//! far the furthest follower was from its slot when the swarm landed.
+
+use impedancegpt::control::formation;
+use impedancegpt::describe;
+use impedancegpt::flight::{fly, Flight, FlightConfig};
+use impedancegpt::params::ImpedanceParams;
+use impedancegpt::rag::db::Database;
+use impedancegpt::rag::embed::Embedder;
+use impedancegpt::rag::{index, model, retrieve};
+use impedancegpt::report;
+use impedancegpt::scene::Scene;
+use impedancegpt::scenegen::random_layout;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::path::Path;
+
+fn env_u64(name: &str, default: u64) -> u64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Retrieved parameters and scenario id for each distinct description.
+fn retrieve_all(descriptions: &[&str]) -> HashMap<String, (ImpedanceParams, String)> {
+    let db_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios.json");
+    let text = std::fs::read_to_string(&db_path).expect("scenarios.json is readable");
+    let db = Database::from_json_str(&text, "scenarios.json").expect("the database is valid");
+    let files = model::resolve(None).unwrap_or_else(|e| panic!("{e}"));
+    let embedder = Embedder::load(&files).unwrap_or_else(|e| panic!("{e}"));
+    let idx = index::build_index(&db, &text, "scenarios.json", &embedder, None)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut out = HashMap::new();
+    for d in descriptions {
+        if out.contains_key(*d) {
+            continue;
+        }
+        let e = embedder.embed(d).expect("the description embeds");
+        let r = retrieve::retrieve(&db, &idx, &e.vector, 1).expect("retrieval succeeds");
+        let id = db.scenarios[r.scenario].id.clone();
+        out.insert(d.to_string(), (r.params, id));
+    }
+    out
+}
+
+/// How far the furthest airborne drone centre got outside the arena (m; ≤ 0
+/// when every one stayed inside).
+fn arena_excursion_m(scene: &Scene, f: &Flight) -> f64 {
+    let a = &scene.arena;
+    let mut worst = f64::NEG_INFINITY;
+    for samples in &f.outcome.trajectory.samples {
+        for s in samples {
+            if s.pos_m[2] <= report::AIRBORNE_MIN_Z_M {
+                continue;
+            }
+            let (x, y) = (s.pos_m[0], s.pos_m[1]);
+            let out = (a.min[0] - x)
+                .max(x - a.max[0])
+                .max(a.min[1] - y)
+                .max(y - a.max[1]);
+            worst = worst.max(out);
+        }
+    }
+    worst
+}
+
+struct Run {
+    name: String,
+    scene: Scene,
+    scenario: String,
+    flight: Flight,
+    excursion_m: f64,
+    off_slot_m: f64,
+}
+
+/// How far the furthest follower was from its formation slot (leader + slot
+/// offset) at the last airborne sample of the leader before touchdown.
+fn off_slot_at_landing_m(params: &ImpedanceParams, f: &Flight) -> f64 {
+    let samples = &f.outcome.trajectory.samples;
+    let Some(leader) = samples.first() else {
+        return 0.0;
+    };
+    let Some(k) = leader.iter().rposition(|s| s.pos_m[2] > 0.5) else {
+        return 0.0;
+    };
+    let mut slots = Vec::new();
+    formation::slot_offsets(samples.len() - 1, params.separation, &mut slots);
+    let l = leader[k].pos_m;
+    samples[1..]
+        .iter()
+        .zip(&slots)
+        .filter_map(|(s, o)| s.get(k).map(|s| (s.pos_m, o)))
+        .map(|(p, o)| ((p[0] - l[0] - o.x).powi(2) + (p[1] - l[1] - o.y).powi(2)).sqrt())
+        .fold(0.0, f64::max)
+}
+
+fn dump(dir: &str, r: &Run) {
+    let base = Path::new(dir).join(&r.name);
+    let _ = std::fs::create_dir_all(dir);
+    if let Err(e) = report::write_csv(&base.with_extension("csv"), &r.flight.outcome.trajectory) {
+        eprintln!("{}: cannot write the CSV: {e}", r.name);
+    }
+    if let Ok(text) = serde_json::to_string_pretty(&r.scene) {
+        let _ = std::fs::write(base.with_extension("json"), text);
+    }
+    let (svg, png) = (base.with_extension("svg"), base.with_extension("png"));
+    if let Err(e) =
+        report::plot_top_down(&r.scene, &r.flight.outcome.trajectory, &r.name, &svg, &png)
+    {
+        eprintln!("{}: cannot plot: {e}", r.name);
+    }
+}
+
+fn min_of(runs: &[Run], g: impl Fn(&Run) -> Option<f64>) -> Option<(f64, &str)> {
+    runs.iter()
+        .filter_map(|r| g(r).map(|v| (v, r.name.as_str())))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+fn max_of(runs: &[Run], g: impl Fn(&Run) -> Option<f64>) -> Option<(f64, &str)> {
+    runs.iter()
+        .filter_map(|r| g(r).map(|v| (v, r.name.as_str())))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+#[test]
+fn random_missions_with_retrieved_parameters_succeed() {
+    let layouts = env_u64("MISSION_LAYOUTS", 200);
+    let seed0 = env_u64("MISSION_SEED0", 0);
+    let scenes: Vec<Scene> = (seed0..seed0 + layouts)
+        .flat_map(|seed| [2u32, 4].map(|n| random_layout(seed, n)))
+        .collect();
+    let descriptions: Vec<String> = scenes
+        .iter()
+        .map(|s| describe::description(&describe::features(s)))
+        .collect();
+    let refs: Vec<&str> = descriptions.iter().map(String::as_str).collect();
+    let retrieved = retrieve_all(&refs);
+    let runs: Vec<Run> = scenes
+        .into_par_iter()
+        .zip(descriptions.into_par_iter())
+        .enumerate()
+        .map(|(i, (scene, d))| {
+            let (params, scenario) = retrieved[&d].clone();
+            // Start jitter, reproducible per layout and size: 2·seed + 1 for
+            // 2 followers, 2·seed + 2 for 4, whatever MISSION_SEED0 is.
+            let cfg = FlightConfig {
+                seed: 2 * seed0 + i as u64 + 1,
+                ..FlightConfig::default()
+            };
+            let flight = fly(&scene, params, &cfg).expect("the mission sets up");
+            let excursion_m = arena_excursion_m(&scene, &flight);
+            let off_slot_m = off_slot_at_landing_m(&params, &flight);
+            Run {
+                name: format!("{}-n{}", scene.name, scene.swarm.followers),
+                scene,
+                scenario,
+                flight,
+                excursion_m,
+                off_slot_m,
+            }
+        })
+        .collect();
+
+    let mut failures = Vec::new();
+    for r in &runs {
+        let m = &r.flight.metrics;
+        let mut why = Vec::new();
+        if let Some(f) = &r.flight.failure {
+            why.push(f.clone());
+        }
+        if m.collisions > 0 {
+            why.push(format!("{} collisions", m.collisions));
+        }
+        if let Some(c) = m.min_clearance_soft_m.filter(|c| *c < 0.3) {
+            why.push(format!("{c:.3} m from a person's body"));
+        }
+        if std::env::var("MISSION_DUMP_ALL").is_ok() {
+            if let Ok(dir) = std::env::var("MISSION_DUMP") {
+                dump(&dir, r);
+            }
+        }
+        if r.excursion_m > 0.0 {
+            why.push(format!("{:.3} m outside the arena", r.excursion_m));
+        }
+        if !why.is_empty() {
+            failures.push(format!(
+                "{} ({}, {} obstacles): {}",
+                r.name,
+                r.scenario,
+                r.scene.obstacles.len(),
+                why.join("; ")
+            ));
+            if let Ok(dir) = std::env::var("MISSION_DUMP") {
+                dump(&dir, r);
+            }
+        }
+    }
+    let show = |x: Option<(f64, &str)>, unit: &str| {
+        x.map_or("none".to_string(), |(v, n)| format!("{v:.3} {unit} ({n})"))
+    };
+    let m = |r: &Run| r.flight.metrics.clone();
+    eprintln!(
+        "random missions: {}/{} succeeded ({:.1} %)",
+        runs.len() - failures.len(),
+        runs.len(),
+        100.0 * (runs.len() - failures.len()) as f64 / runs.len().max(1) as f64
+    );
+    eprintln!(
+        "  min clearance: hard {}, soft {}; min drone distance {}",
+        show(min_of(&runs, |r| m(r).min_clearance_hard_m), "m"),
+        show(min_of(&runs, |r| m(r).min_clearance_soft_m), "m"),
+        show(min_of(&runs, |r| m(r).min_drone_distance_m), "m"),
+    );
+    eprintln!(
+        "  peak horizontal speed: leader {}, followers {}; slowest flight {}; furthest out of the arena {}",
+        show(max_of(&runs, |r| Some(m(r).max_speed_leader_mps)), "m/s"),
+        show(max_of(&runs, |r| Some(m(r).max_speed_followers_mps)), "m/s"),
+        show(max_of(&runs, |r| m(r).time_to_goal_s), "s to the goal"),
+        show(max_of(&runs, |r| Some(r.excursion_m)), "m"),
+    );
+    let apart = |m: f64| runs.iter().filter(|r| r.off_slot_m > m).count();
+    eprintln!(
+        "  follower furthest from its slot at landing: {}; flights that landed with a follower \
+         off its slot by > 0.3 m: {}, > 1 m: {}, > 2 m: {}",
+        show(max_of(&runs, |r| Some(r.off_slot_m)), "m"),
+        apart(0.3),
+        apart(1.0),
+        apart(2.0),
+    );
+    let mut by_scenario: HashMap<&str, usize> = HashMap::new();
+    for r in &runs {
+        *by_scenario.entry(r.scenario.as_str()).or_default() += 1;
+    }
+    let mut ids: Vec<_> = by_scenario.into_iter().collect();
+    ids.sort();
+    eprintln!("  retrieved scenarios: {ids:?}");
+    assert!(
+        failures.is_empty(),
+        "{} of {} flights failed:\n{}",
+        failures.len(),
+        runs.len(),
+        failures.join("\n")
+    );
+}
