@@ -140,8 +140,8 @@ fn table(rows: &[Row], flights: &[flight::Flight]) -> String {
         ));
     }
     s.push_str(
-        "\nvL/vF: peak speed of the leader / of any follower, from the raw simulated \
-         velocities (no smoothing).\nhard/soft: smallest distance from a drone's centre to \
+        "\nvL/vF: peak horizontal speed of the leader / of any follower, from the raw \
+         simulated velocities (no smoothing).\nhard/soft: smallest distance from a drone's centre to \
          an obstacle's surface (gate posts count as hard).\n",
     );
     s
