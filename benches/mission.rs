@@ -5,7 +5,6 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use impedancegpt::flight::{fly, FlightConfig};
-use impedancegpt::params::ImpedanceParams;
 use impedancegpt::scene::Scene;
 use std::hint::black_box;
 use std::path::Path;
@@ -16,20 +15,8 @@ fn scene(name: &str) -> Scene {
 }
 
 fn bench(c: &mut Criterion) {
-    let hard = ImpedanceParams {
-        mass: 1.2,
-        stiffness: 8.5,
-        damping: 4.0,
-        force: 0.55,
-        separation: 0.35,
-    };
-    let soft = ImpedanceParams {
-        mass: 5.0,
-        stiffness: 0.5,
-        damping: 1.5,
-        force: 0.3,
-        separation: 0.7,
-    };
+    let hard = impedancegpt::params::EXAMPLE_HARD;
+    let soft = impedancegpt::params::EXAMPLE_SOFT;
     let mut g = c.benchmark_group("mission_4_followers");
     g.sample_size(20);
     for (name, params) in [

@@ -71,6 +71,25 @@ pub struct ImpedanceParams {
     pub separation: f64,
 }
 
+/// Representative hard parameters (inside Table 1's hard box): what the tests
+/// and benches compare soft parameters against.
+pub const EXAMPLE_HARD: ImpedanceParams = ImpedanceParams {
+    mass: 1.2,
+    stiffness: 8.5,
+    damping: 4.0,
+    force: 0.55,
+    separation: 0.35,
+};
+
+/// Representative soft parameters (inside Table 1's soft box).
+pub const EXAMPLE_SOFT: ImpedanceParams = ImpedanceParams {
+    mass: 5.0,
+    stiffness: 0.5,
+    damping: 1.5,
+    force: 0.3,
+    separation: 0.7,
+};
+
 /// An inclusive range [min, max].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Range {

@@ -27,20 +27,8 @@ const MAX_MISSION_S: f64 = 90.0;
 /// "Near a person": within the controller's inner slow-down distance.
 const NEAR_PERSON_M: f64 = 0.6;
 
-const HARD: ImpedanceParams = ImpedanceParams {
-    mass: 1.2,
-    stiffness: 8.5,
-    damping: 4.0,
-    force: 0.55,
-    separation: 0.35,
-};
-const SOFT: ImpedanceParams = ImpedanceParams {
-    mass: 5.0,
-    stiffness: 0.5,
-    damping: 1.5,
-    force: 0.3,
-    separation: 0.7,
-};
+const HARD: ImpedanceParams = impedancegpt::params::EXAMPLE_HARD;
+const SOFT: ImpedanceParams = impedancegpt::params::EXAMPLE_SOFT;
 
 /// What one flight measured.
 #[derive(Debug, Clone)]

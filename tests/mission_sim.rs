@@ -17,20 +17,8 @@ use rayon::prelude::*;
 use std::path::Path;
 
 /// The example sets of the brief (Table 1's hard and soft boxes).
-const HARD: ImpedanceParams = ImpedanceParams {
-    mass: 1.2,
-    stiffness: 8.5,
-    damping: 4.0,
-    force: 0.55,
-    separation: 0.35,
-};
-const SOFT: ImpedanceParams = ImpedanceParams {
-    mass: 5.0,
-    stiffness: 0.5,
-    damping: 1.5,
-    force: 0.3,
-    separation: 0.7,
-};
+const HARD: ImpedanceParams = impedancegpt::params::EXAMPLE_HARD;
+const SOFT: ImpedanceParams = impedancegpt::params::EXAMPLE_SOFT;
 /// "Near a person": within the controller's inner slow-down distance (m).
 const NEAR_PERSON_M: f64 = 0.6;
 /// Slack over the soft speed cap for the drones' tracking (m/s).

@@ -5,20 +5,8 @@ use super::*;
 use crate::control::AgentState;
 use crate::params::ObstacleKind;
 
-const HARD: ImpedanceParams = ImpedanceParams {
-    mass: 1.2,
-    stiffness: 8.5,
-    damping: 4.0,
-    force: 0.55,
-    separation: 0.35,
-};
-const SOFT: ImpedanceParams = ImpedanceParams {
-    mass: 5.0,
-    stiffness: 0.5,
-    damping: 1.5,
-    force: 0.3,
-    separation: 0.7,
-};
+const HARD: ImpedanceParams = crate::params::EXAMPLE_HARD;
+const SOFT: ImpedanceParams = crate::params::EXAMPLE_SOFT;
 
 fn arena() -> Arena {
     Arena {
