@@ -197,9 +197,9 @@ impl SwarmController {
         self.planner.stalls()
     }
 
-    /// One control tick. Allocation-free after the first call (for a fixed
-    /// number of obstacles).
-    pub fn tick(&mut self, inp: &TickInput, out: &mut TickOutput) {
+    /// What every tick starts with: the geofence of this arena, dt, and
+    /// whether dt and the time are usable (finite, 0 < dt ≤ 1 s).
+    fn begin_tick(&self, inp: &TickInput) -> (Fence, f64, bool) {
         let fence = Fence::new(
             inp.arena,
             self.cfg.geofence_margin_m,
@@ -208,6 +208,13 @@ impl SwarmController {
         );
         let dt = inp.dt_s;
         let usable = dt.is_finite() && dt > 0.0 && dt <= 1.0 && inp.t_s.is_finite();
+        (fence, dt, usable)
+    }
+
+    /// One control tick. Allocation-free after the first call (for a fixed
+    /// number of obstacles).
+    pub fn tick(&mut self, inp: &TickInput, out: &mut TickOutput) {
+        let (fence, dt, usable) = self.begin_tick(inp);
         if !usable {
             self.write(out, &fence, inp.t_s, false);
             return;
@@ -573,14 +580,7 @@ impl SwarmController {
     /// `out.ref_pos_m` holds where each drone is held; `out.targets_m` the
     /// setpoints (reference − 2 × pull), both made safe like any target.
     pub fn hold_tick(&mut self, inp: &TickInput, out: &mut TickOutput) {
-        let fence = Fence::new(
-            inp.arena,
-            self.cfg.geofence_margin_m,
-            self.cfg.ceiling_margin_m,
-            self.altitude_m,
-        );
-        let dt = inp.dt_s;
-        let usable = dt.is_finite() && dt > 0.0 && dt <= 1.0 && inp.t_s.is_finite();
+        let (fence, dt, usable) = self.begin_tick(inp);
         if !usable || !self.started {
             self.write(out, &fence, inp.t_s, false);
             return;
