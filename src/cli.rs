@@ -53,6 +53,12 @@ pub enum Command {
     /// the trajectory, metrics and plots. Exit 1 if the goal is not reached or
     /// anything collided.
     Simulate(crate::commands::simulate::SimulateArgs),
+    /// Fly the mission on real Crazyflies (--uri …, the first the leader), or
+    /// rehearse it on the simulator in real time (--sim; --sim --fast as fast
+    /// as possible). Ctrl-C lands every drone; a second Ctrl-C cuts the motors.
+    /// Exit 1 if the mission aborted or missed the goal, 3 if a radio, a
+    /// connection or a pre-flight check failed.
+    Fly(crate::commands::fly::FlyArgs),
     /// The paper's four scenarios flown in the simulator with retrieval: a
     /// results table and the plots (the README's first command).
     Demo(crate::commands::demo::DemoArgs),

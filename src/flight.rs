@@ -39,21 +39,54 @@ impl Flight {
     }
 }
 
+/// Where the simulated drones stand before take-off: the mission's start
+/// positions, each jittered by up to 2 cm for a non-zero `seed`.
+pub fn jittered_starts(m: &Mission, seed: u64) -> Vec<Vector3<f64>> {
+    let mut starts: Vec<Vector3<f64>> = m.start_positions().to_vec();
+    if seed != 0 {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        for s in &mut starts {
+            s.x += rng.random_range(-0.02..0.02);
+            s.y += rng.random_range(-0.02..0.02);
+        }
+    }
+    starts
+}
+
+/// Why a simulated flight failed (None: goal reached, no collision).
+pub fn failure(
+    fleet: &SimFleet,
+    metrics: &Metrics,
+    outcome: &mission::RunOutcome,
+    fleet_error: Option<&str>,
+) -> Option<String> {
+    if let Some(e) = fleet_error {
+        Some(format!("the simulation failed: {e}"))
+    } else if let Some(c) = fleet.first_collision() {
+        Some(format!("collision: {c}"))
+    } else if metrics.collisions > 0 {
+        Some(format!("{} collisions", metrics.collisions))
+    } else if let Some(a) = &outcome.abort {
+        Some(if a.stopped_motors() {
+            format!("stopped: {a}")
+        } else {
+            format!("aborted and landed: {a}")
+        })
+    } else if outcome.reached_goal_at_s.is_none() {
+        Some("the goal was not reached".to_string())
+    } else {
+        None
+    }
+}
+
 /// Fly `scene` with `params` in the simulator.
 pub fn fly(
     scene: &Scene,
     params: ImpedanceParams,
     cfg: &FlightConfig,
 ) -> Result<Flight, MissionError> {
-    let mut m = Mission::new(scene, params, cfg.mission, cfg.control)?;
-    let mut starts: Vec<Vector3<f64>> = m.start_positions().to_vec();
-    if cfg.seed != 0 {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed);
-        for s in &mut starts {
-            s.x += rng.random_range(-0.02..0.02);
-            s.y += rng.random_range(-0.02..0.02);
-        }
-    }
+    let mut m = Mission::new(scene, params, cfg.mission, cfg.control, SimFleet::ONBOARD)?;
+    let starts = jittered_starts(&m, cfg.seed);
     let mut fleet = SimFleet::new(scene, &starts, cfg.sim);
     let (outcome, fleet_error) = match mission::run_sync(&mut m, &mut fleet) {
         Ok(o) => (o, None),
@@ -63,19 +96,7 @@ pub fn fly(
     // The simulator checks contacts at every physics step, finer than the
     // recorded trajectory: its count is the one reported.
     metrics.collisions = metrics.collisions.max(fleet.collisions());
-    let failure = if let Some(e) = fleet_error {
-        Some(format!("the simulation failed: {e}"))
-    } else if let Some(c) = fleet.first_collision() {
-        Some(format!("collision: {c}"))
-    } else if metrics.collisions > 0 {
-        Some(format!("{} collisions", metrics.collisions))
-    } else if let Some(a) = &outcome.abort {
-        Some(format!("aborted and landed: {a}"))
-    } else if outcome.reached_goal_at_s.is_none() {
-        Some("the goal was not reached".to_string())
-    } else {
-        None
-    };
+    let failure = failure(&fleet, &metrics, &outcome, fleet_error.as_deref());
     Ok(Flight {
         outcome,
         metrics,

@@ -41,6 +41,40 @@ pub enum HighLevel {
     Stop,
 }
 
+/// What the host's controller must model of a drone's onboard position
+/// controller: the integral of its horizontal position error. A position
+/// setpoint carries no velocity feed-forward, so in a long cruise the drone
+/// trails its setpoint, an integral winds up and the drone overshoots where
+/// the setpoint stops. The controller integrates the same error from the
+/// telemetry and sends each setpoint `per_s` × its estimate short of the
+/// reference. This is a property of the fleet, not a tuning constant: the
+/// simulator's DSL PID has one (`sim::pid::ONBOARD_INTEGRAL`); the Crazyflie
+/// firmware's position PID has none horizontally (its x/y ki is 0), so real
+/// drones get [`OnboardIntegral::NONE`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnboardIntegral {
+    /// Pull per unit of integrated error, I/P of the onboard PID (1/s).
+    pub per_s: f64,
+    /// The onboard clip of the integral, per axis (m·s).
+    pub clip_m_s: f64,
+}
+
+impl OnboardIntegral {
+    /// No position integral: setpoints are the references themselves.
+    pub const NONE: OnboardIntegral = OnboardIntegral {
+        per_s: 0.0,
+        clip_m_s: 0.0,
+    };
+
+    /// Finite and non-negative.
+    pub fn is_valid(&self) -> bool {
+        self.per_s.is_finite()
+            && self.per_s >= 0.0
+            && self.clip_m_s.is_finite()
+            && self.clip_m_s >= 0.0
+    }
+}
+
 impl Setpoint {
     /// True when every number in the setpoint is finite: no NaN reaches a drone.
     pub fn is_finite(&self) -> bool {

@@ -50,11 +50,9 @@ struct Flight {
 fn fly(scene: &Scene, params: ImpedanceParams) -> Flight {
     let n = scene.swarm.followers as usize;
     let start = Vector2::new(scene.start[0], scene.start[1]);
-    // The stand-in has no onboard position integral to compensate.
-    let cfg = ControlConfig {
-        onboard_i_per_s: 0.0,
-        ..ControlConfig::default()
-    };
+    // The stand-in has no onboard position integral to compensate (the
+    // controller's default, `OnboardIntegral::NONE`).
+    let cfg = ControlConfig::default();
     let mut ctl =
         SwarmController::new(params, n, cfg, start, scene.altitude).expect("valid controller");
     let alt = scene.altitude;

@@ -7,7 +7,9 @@ use crate::cli::GlobalArgs;
 use crate::commands::common::{load_retriever, Retriever};
 use crate::commands::describe::PerceptionFlags;
 use crate::commands::retrieve::observed_json;
-use crate::commands::simulate::{choose_params_with, flight_json, write_outputs, Chosen};
+use crate::commands::simulate::{
+    choose_params_with, flight_json, write_outputs, Chosen, Guardrail,
+};
 use crate::describe;
 use crate::error;
 use crate::flight::{self, FlightConfig};
@@ -282,8 +284,13 @@ fn run_job(
             } else {
                 params
             };
-            let Chosen { params, retrieval } =
-                choose_params_with(&params_spec, &scene, global, retriever)?;
+            let Chosen { params, retrieval } = choose_params_with(
+                &params_spec,
+                &scene,
+                global,
+                retriever,
+                Guardrail::SimulationOnly,
+            )?;
             let f = flight::fly(
                 &scene,
                 params,

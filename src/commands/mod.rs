@@ -8,6 +8,8 @@ pub mod db;
 pub mod demo;
 pub mod describe;
 pub mod embed;
+pub mod fly;
+pub mod fly_feed;
 pub mod model;
 pub mod retrieve;
 pub mod sim;
@@ -24,6 +26,7 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Batch(args) => batch::run(args, &global),
         Command::Demo(args) => demo::run(args, &global),
         Command::Simulate(args) => simulate::run(args, &global),
+        Command::Fly(args) => fly::run(args, &global),
         Command::Embed(args) => embed::run(args, &global),
         Command::Model(cmd) => model::run(cmd, &global),
         Command::Describe(args) => describe::run(args, &global),

@@ -57,9 +57,19 @@ pub struct Chosen {
     pub retrieval: Value,
 }
 
-/// Resolve `--params` for `scene`.
+/// Resolve `--params` for `scene` (in simulation: the other kind's safe
+/// box is allowed, with a warning).
 pub fn choose_params(spec: &str, scene: &Scene, global: &GlobalArgs) -> anyhow::Result<Chosen> {
-    choose_params_with(spec, scene, global, None)
+    choose_params_with(spec, scene, global, None, Guardrail::SimulationOnly)
+}
+
+/// How strictly given parameters must fit the scene's kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Guardrail {
+    /// Only the safe box of the scene's kind (real drones).
+    Strict,
+    /// Also the other kind's box, with a warning (to compare in simulation).
+    SimulationOnly,
 }
 
 /// As [`choose_params`], reusing a loaded retriever for `auto`.
@@ -68,6 +78,7 @@ pub fn choose_params_with(
     scene: &Scene,
     global: &GlobalArgs,
     loaded: Option<&crate::commands::common::Retriever>,
+    guardrail: Guardrail,
 ) -> anyhow::Result<Chosen> {
     let range_kind = scene
         .kind()
@@ -103,7 +114,7 @@ pub fn choose_params_with(
             .map_err(|e| error::input(anyhow::anyhow!("{spec}: cannot read: {e}")))?;
         let params: ImpedanceParams = serde_json::from_str(&text)
             .map_err(|e| error::input(anyhow::anyhow!("{spec}: not a parameter file: {e}")))?;
-        check_for_scene(&params, range_kind, spec)?;
+        check_for_scene(&params, range_kind, spec, guardrail)?;
         return Ok(Chosen {
             params,
             retrieval: json!({ "source": "file", "file": spec, "params": params }),
@@ -117,7 +128,12 @@ pub fn choose_params_with(
             db_file.display()
         )));
     };
-    check_for_scene(&s.params, range_kind, &format!("scenario {spec}"))?;
+    check_for_scene(
+        &s.params,
+        range_kind,
+        &format!("scenario {spec}"),
+        guardrail,
+    )?;
     Ok(Chosen {
         params: s.params,
         retrieval: json!({ "source": "id", "scenario": { "id": s.id, "description": s.description,
@@ -133,11 +149,18 @@ fn check_for_scene(
     params: &ImpedanceParams,
     scene_kind: crate::params::ObstacleKind,
     origin: &str,
+    guardrail: Guardrail,
 ) -> anyhow::Result<()> {
     use crate::params::ObstacleKind;
     let Err(e) = params.check(scene_kind) else {
         return Ok(());
     };
+    if guardrail == Guardrail::Strict {
+        return Err(error::input(anyhow::anyhow!(
+            "{origin}: {e} (real drones fly only parameters inside the safe range of the \
+             scene's kind)"
+        )));
+    }
     let other = match scene_kind {
         ObstacleKind::Hard => ObstacleKind::Soft,
         ObstacleKind::Soft => ObstacleKind::Hard,

@@ -104,18 +104,6 @@ pub struct ControlConfig {
     pub fence_brake_per_s: f64,
     /// A reference never runs further than this from its drone (m).
     pub leash_m: f64,
-    /// The drones' onboard position controller integrates its position
-    /// error (the DSL PID: I/P = 0.05/0.4 = 0.125 1/s, each axis clipped at
-    /// ±2 m·s). A position setpoint carries no velocity feed-forward, so in
-    /// a long cruise the drone trails its setpoint, that integral winds up
-    /// and the drone overshoots by up to I·clip/P = 0.25 m where the setpoint
-    /// stops, and creeps back over seconds. The controller integrates the
-    /// same error from the telemetry and sends each setpoint this ratio × the
-    /// estimate short of its reference, so the drone stops on the reference.
-    /// 0 for a drone with no position integral (the Crazyflie firmware's PID).
-    pub onboard_i_per_s: f64,
-    /// The clip of that integral, per axis (m·s).
-    pub onboard_i_clip_m_s: f64,
     /// Stall detector: less than `stall_progress_m` of progress toward the
     /// goal in `stall_window_s` → escape (flip circulation, wall-follow) for
     /// `escape_s`.
@@ -178,8 +166,6 @@ impl Default for ControlConfig {
             fence_brake_per_s: 2.0,
             ceiling_margin_m: 0.3,
             leash_m: 0.6,
-            onboard_i_per_s: 0.125,
-            onboard_i_clip_m_s: 2.0,
             stall_window_s: 2.0,
             stall_progress_m: 0.15,
             escape_s: 3.0,
@@ -246,8 +232,6 @@ impl ControlConfig {
             ("clearance_soft_m", self.clearance_soft_m),
             ("predict_s", self.predict_s),
             ("tracking_lag_s", self.tracking_lag_s),
-            ("onboard_i_per_s", self.onboard_i_per_s),
-            ("onboard_i_clip_m_s", self.onboard_i_clip_m_s),
             ("soft_slow_inner_m", self.soft_slow_inner_m),
             ("k_imp_f", self.k_imp_f),
             ("soft_link.gain", self.soft_link.gain),

@@ -84,9 +84,12 @@
 //!    margin; the velocity toward a side is at most `fence_brake_per_s` ×
 //!    the distance to it, so references slow down before the fence), and
 //!    no NaN: a non-finite result holds the last good target.
-//! 8. **Onboard integral compensation**: the controller integrates each
+//! 8. **Onboard integral compensation** (only for a fleet whose drones have
+//!    a horizontal position integral: the simulator's DSL PID; see
+//!    [`OnboardIntegral`](crate::setpoint::OnboardIntegral), set with
+//!    `SwarmController::with_onboard`): the controller integrates each
 //!    drone's setpoint − measured position (trapezoid, clipped like the
-//!    onboard PID) and sends setpoint = reference − `onboard_i_per_s` × that
+//!    onboard PID) and sends setpoint = reference − `per_s` × that
 //!    estimate, then makes it safe like a reference (fence, obstacle keep-out
 //!    discs). Its pull is small (≤ 0.25 m) and slow (an integral), so the
 //!    setpoints of drones flying together move together.
@@ -144,8 +147,8 @@ pub struct TickInput<'a> {
 pub struct TickOutput {
     /// Position setpoints (m): each reference less the estimated pull of
     /// its drone's onboard integral (stage 8), inside the fence and outside
-    /// every obstacle's keep-out disc (the reference itself when
-    /// `onboard_i_per_s` is 0).
+    /// every obstacle's keep-out disc (the reference itself when the fleet
+    /// has no onboard integral).
     pub targets_m: Vec<Vector3<f64>>,
     /// The references (m): where the drones should be now.
     pub ref_pos_m: Vec<Vector3<f64>>,

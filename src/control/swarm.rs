@@ -13,6 +13,7 @@ use super::safety::{self, Disc, Fence};
 use super::{ControlError, ObstacleView, TickInput, TickOutput};
 use crate::params::ImpedanceParams;
 use crate::scene::Arena;
+use crate::setpoint::OnboardIntegral;
 use nalgebra::{Vector2, Vector3};
 
 /// A reference: where a drone is told to be, and how fast that point moves.
@@ -64,6 +65,8 @@ pub struct SwarmController {
     setpoints: Vec<Vector2<f64>>,
     /// Where `hold_tick` holds each drone.
     hold_pts: Vec<Vector2<f64>>,
+    /// The drones' onboard position integral (a property of the fleet).
+    onboard: OnboardIntegral,
 }
 
 impl SwarmController {
@@ -159,7 +162,24 @@ impl SwarmController {
             last_meas: vec![None; followers + 1],
             setpoints,
             hold_pts: Vec::with_capacity(followers + 1),
+            onboard: OnboardIntegral::NONE,
         })
+    }
+
+    /// Model the drones' onboard position integral (stage 8); the default is
+    /// [`OnboardIntegral::NONE`]. A property of the fleet that flies the
+    /// setpoints, so the mission sets it from the fleet. An invalid model
+    /// (negative or non-finite) is ignored.
+    pub fn with_onboard(mut self, onboard: OnboardIntegral) -> Self {
+        if onboard.is_valid() {
+            self.onboard = onboard;
+        }
+        self
+    }
+
+    /// The onboard integral modelled.
+    pub fn onboard(&self) -> OnboardIntegral {
+        self.onboard
     }
 
     /// Formation slots relative to the leader, one per follower: place
@@ -573,7 +593,7 @@ impl SwarmController {
 
     /// Hold the swarm still before a high-level landing (after the goal was
     /// reached): the references stop where they are and each drone is
-    /// brought to rest one onboard-integral pull (see `onboard_i_per_s`)
+    /// brought to rest one onboard-integral pull (see [`OnboardIntegral`])
     /// short of its reference, because a landing planned from where the
     /// drone hovers hands it to a trajectory that the wound-up integral
     /// then carries that pull further: so it lands on its reference.
@@ -590,7 +610,7 @@ impl SwarmController {
         for r in &mut self.followers {
             r.v = Vector2::zeros();
         }
-        let ratio = self.cfg.onboard_i_per_s;
+        let ratio = self.onboard.per_s;
         let n = self.followers.len() + 1;
         self.hold_pts.clear();
         for i in 0..n {
@@ -621,7 +641,7 @@ impl SwarmController {
         let n = self.followers.len() + 1;
         self.onboard_i.resize(n, Vector2::zeros());
         self.last_meas.resize(n, None);
-        let clip = self.cfg.onboard_i_clip_m_s;
+        let clip = self.onboard.clip_m_s;
         for i in 0..n {
             let meas = if i == 0 {
                 xy(&inp.leader.pos_m)
@@ -642,11 +662,11 @@ impl SwarmController {
     }
 
     /// Stage 8, second half: each setpoint is its reference less the pull
-    /// of the drone's onboard integral (`onboard_i_per_s` × the estimate), so
+    /// of the drone's onboard integral (`onboard.per_s` × the estimate), so
     /// the drone settles on the reference instead of overshooting it; then
     /// made safe from the reference (fence, obstacle keep-out discs).
     fn compensate(&mut self, inp: &TickInput, fence: &Fence) {
-        let ratio = self.cfg.onboard_i_per_s;
+        let ratio = self.onboard.per_s;
         let n = self.followers.len() + 1;
         self.setpoints.resize(n, Vector2::zeros());
         for i in 0..n {

@@ -323,14 +323,17 @@ fn lagging_ticks(ctl: &mut SwarmController, n: usize, ticks: usize, hold: bool) 
 #[test]
 fn setpoints_cancel_the_estimated_onboard_integral() {
     let cfg = ControlConfig::default();
-    let mut ctl = SwarmController::new(HARD, 2, cfg, Vector2::zeros(), 1.0).unwrap();
+    let dsl = crate::sim::pid::ONBOARD_INTEGRAL;
+    let mut ctl = SwarmController::new(HARD, 2, cfg, Vector2::zeros(), 1.0)
+        .unwrap()
+        .with_onboard(dsl);
     // The estimate integrates the 0.2 m error from the second tick on
     // (less the little the references drift, as the drones start off them).
     let ticks = 96;
     let out = lagging_ticks(&mut ctl, 2, ticks, false);
     let integral = 0.2 * (ticks - 1) as f64 / 48.0;
     for (t, r) in out.targets_m.iter().zip(&out.ref_pos_m) {
-        let want = r.x - cfg.onboard_i_per_s * integral;
+        let want = r.x - dsl.per_s * integral;
         assert!((t.x - want).abs() < 1e-3, "{} vs {want}", t.x);
         assert!((t.y - r.y).abs() < 1e-12);
     }
@@ -338,15 +341,13 @@ fn setpoints_cancel_the_estimated_onboard_integral() {
     let out = lagging_ticks(&mut ctl, 2, 48 * 30, false);
     for (t, r) in out.targets_m.iter().zip(&out.ref_pos_m) {
         let pull = r.x - t.x;
-        let max = cfg.onboard_i_per_s * cfg.onboard_i_clip_m_s;
+        let max = dsl.per_s * dsl.clip_m_s;
         assert!(pull > 0.0 && pull <= max + 1e-9, "{pull}");
     }
-    // Without the compensation the setpoints are the references.
-    let cfg0 = ControlConfig {
-        onboard_i_per_s: 0.0,
-        ..cfg
-    };
-    let mut ctl = SwarmController::new(HARD, 2, cfg0, Vector2::zeros(), 1.0).unwrap();
+    // A fleet without an onboard integral (real Crazyflies, the default):
+    // the setpoints are the references.
+    let mut ctl = SwarmController::new(HARD, 2, cfg, Vector2::zeros(), 1.0).unwrap();
+    assert_eq!(ctl.onboard(), OnboardIntegral::NONE);
     let out = lagging_ticks(&mut ctl, 2, ticks, false);
     assert_eq!(out.targets_m, out.ref_pos_m);
 }
@@ -354,7 +355,9 @@ fn setpoints_cancel_the_estimated_onboard_integral() {
 #[test]
 fn hold_stops_the_references_and_leads_the_landing_drift() {
     let cfg = ControlConfig::default();
-    let mut ctl = SwarmController::new(HARD, 2, cfg, Vector2::zeros(), 1.0).unwrap();
+    let mut ctl = SwarmController::new(HARD, 2, cfg, Vector2::zeros(), 1.0)
+        .unwrap()
+        .with_onboard(crate::sim::pid::ONBOARD_INTEGRAL);
     let before = lagging_ticks(&mut ctl, 2, 96, false);
     let held = lagging_ticks(&mut ctl, 2, 1, true);
     for i in 0..3 {

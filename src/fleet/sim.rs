@@ -4,9 +4,9 @@
 //! is stopped (motors off, as a real one would fall) and reported unhealthy;
 //! each contact is counted once per pair, when it begins.
 
-use super::{DroneTelemetry, Fleet, FleetError};
+use super::{DroneFault, DroneReport, DroneTelemetry, Fleet, FleetError};
 use crate::scene::Scene;
-use crate::setpoint::{HighLevel, Setpoint};
+use crate::setpoint::{HighLevel, OnboardIntegral, Setpoint};
 use crate::sim::{Contact, SimConfig, SimError, SimSwarm, World};
 use nalgebra::Vector3;
 use std::collections::HashSet;
@@ -28,6 +28,10 @@ pub struct SimFleet {
 }
 
 impl SimFleet {
+    /// What the host must model of the simulated drones' onboard controller:
+    /// the DSL PID's position integral.
+    pub const ONBOARD: OnboardIntegral = crate::sim::pid::ONBOARD_INTEGRAL;
+
     /// Drones at rest at `starts_m` (index 0 the leader) in `scene`.
     pub fn new(scene: &Scene, starts_m: &[Vector3<f64>], cfg: SimConfig) -> Self {
         let swarm = SimSwarm::new(starts_m, &cfg);
@@ -55,6 +59,31 @@ impl SimFleet {
     /// A description of the first contact, if any.
     pub fn first_collision(&self) -> Option<&str> {
         self.first_collision.as_deref()
+    }
+
+    /// The fleet's clock (s since the mission started).
+    pub fn now_s(&self) -> f64 {
+        self.steps as f64 * self.dt_s
+    }
+
+    /// One report per drone (`fly --sim`): simulated drones have no battery
+    /// and no link to lose.
+    pub fn reports(&self) -> Vec<DroneReport> {
+        (0..self.swarm.drones.len())
+            .map(|i| DroneReport {
+                uri: format!("sim:{i}"),
+                name: if i == 0 {
+                    "leader".into()
+                } else {
+                    format!("follower {i}")
+                },
+                battery_takeoff_v: None,
+                battery_landing_v: None,
+                link_losses: 0,
+                link_lost_at_s: None,
+                last_telemetry_age_s: Some(0.0),
+            })
+            .collect()
     }
 
     fn check_contacts(&mut self, t_s: f64) {
@@ -112,8 +141,8 @@ impl Fleet for SimFleet {
         self.swarm.drones.len()
     }
 
-    fn now_s(&self) -> f64 {
-        self.steps as f64 * self.dt_s
+    fn onboard_integral(&self) -> OnboardIntegral {
+        SimFleet::ONBOARD
     }
 
     fn telemetry(&mut self, out: &mut Vec<DroneTelemetry>) -> Result<(), FleetError> {
@@ -121,14 +150,18 @@ impl Fleet for SimFleet {
         for (i, d) in self.swarm.drones.iter().enumerate() {
             let s = d.state();
             let status = d.status();
+            let fault = if self.crashed[i] {
+                Some(DroneFault::Collided)
+            } else {
+                match status {
+                    crate::sim::DroneStatus::Crashed => Some(DroneFault::Crashed),
+                    crate::sim::DroneStatus::Locked => Some(DroneFault::Locked),
+                    _ => None,
+                }
+            };
             out.push(DroneTelemetry {
-                pos_m: s.pos_m,
-                vel_mps: s.vel_mps,
-                healthy: !self.crashed[i]
-                    && !matches!(
-                        status,
-                        crate::sim::DroneStatus::Crashed | crate::sim::DroneStatus::Locked
-                    ),
+                fault,
+                ..DroneTelemetry::at(s.pos_m, s.vel_mps)
             });
         }
         Ok(())
@@ -186,6 +219,14 @@ impl Fleet for SimFleet {
         Ok(())
     }
 
+    fn motors_off(&mut self) -> Result<(), FleetError> {
+        let now = self.now_s();
+        for d in &mut self.swarm.drones {
+            let _ = d.send_high_level(HighLevel::Stop, now);
+        }
+        Ok(())
+    }
+
     fn emergency_stop(&mut self) -> Result<(), FleetError> {
         let now = self.now_s();
         for d in &mut self.swarm.drones {
@@ -194,7 +235,7 @@ impl Fleet for SimFleet {
         Ok(())
     }
 
-    fn wait_until(&mut self, t_s: f64) -> Result<(), FleetError> {
+    fn advance_to(&mut self, t_s: f64) -> Result<(), FleetError> {
         while self.now_s() + 0.5 * self.dt_s < t_s {
             let now = self.now_s();
             match self.swarm.step(now) {

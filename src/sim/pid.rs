@@ -8,8 +8,23 @@
 use super::quadrotor::{Cf2x, DroneState};
 use nalgebra::{Matrix3, Vector3};
 
-const P_FOR: Vector3<f64> = Vector3::new(0.4, 0.4, 1.25);
-const I_FOR: Vector3<f64> = Vector3::new(0.05, 0.05, 0.05);
+/// Horizontal position gains of the force PID (DSLPIDControl's P_COEFF_FOR and
+/// I_COEFF_FOR for x and y).
+const P_XY: f64 = 0.4;
+const I_XY: f64 = 0.05;
+/// DSLPIDControl clips each axis of its position-error integral here (m·s).
+const I_POS_CLIP_M_S: f64 = 2.0;
+const P_FOR: Vector3<f64> = Vector3::new(P_XY, P_XY, 1.25);
+const I_FOR: Vector3<f64> = Vector3::new(I_XY, I_XY, 0.05);
+
+/// What the host's controller must know of this PID's horizontal position
+/// integral (a property of the simulated fleet, see
+/// [`OnboardIntegral`](crate::setpoint::OnboardIntegral)): it pulls with
+/// I/P = 0.125 per second of integrated error, clipped at ±2 m·s per axis.
+pub const ONBOARD_INTEGRAL: crate::setpoint::OnboardIntegral = crate::setpoint::OnboardIntegral {
+    per_s: I_XY / P_XY,
+    clip_m_s: I_POS_CLIP_M_S,
+};
 const D_FOR: Vector3<f64> = Vector3::new(0.2, 0.2, 0.5);
 const P_TOR: Vector3<f64> = Vector3::new(70000.0, 70000.0, 60000.0);
 const I_TOR: Vector3<f64> = Vector3::new(0.0, 0.0, 500.0);
@@ -98,7 +113,9 @@ impl DslPid {
         let pos_e = target.pos_m - state.pos_m;
         let vel_e = target.vel_mps - state.vel_mps;
         self.integral_pos_e += pos_e * dt_s;
-        self.integral_pos_e = self.integral_pos_e.map(|v| v.clamp(-2.0, 2.0));
+        self.integral_pos_e = self
+            .integral_pos_e
+            .map(|v| v.clamp(-I_POS_CLIP_M_S, I_POS_CLIP_M_S));
         self.integral_pos_e.z = self.integral_pos_e.z.clamp(-0.15, 0.15);
         let thrust_w = P_FOR.component_mul(&pos_e)
             + I_FOR.component_mul(&self.integral_pos_e)

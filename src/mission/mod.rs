@@ -1,0 +1,669 @@
+//! The mission: a pure state machine (take-off → cruise → settle → hold →
+//! land → done, or → abort and land) that turns telemetry and the time into
+//! fleet actions, flying the swarm controller (`crate::control`) during
+//! cruise with the retrieved parameters. Every tick it checks the telemetry
+//! (count, finiteness, faults, age, the arena, the battery) and every
+//! setpoint passes the host-side [`guard`] before it leaves. It never
+//! touches the physics, a clock or the radio itself; the runners do:
+//! [`sync::run_sync`] against the simulator as fast as the CPU allows,
+//! [`realtime::run_realtime`] on the wall clock against any fleet, with
+//! Ctrl-C. Obstacles come from an [`obstacles::ObstacleSource`] (the scene's
+//! scripted paths, or a live feed).
+
+pub mod abort;
+pub mod battery;
+pub mod guard;
+pub mod obstacles;
+pub mod realtime;
+pub mod sync;
+
+pub use abort::{Abort, AbortReason};
+pub use realtime::{run_realtime, Pace};
+pub use sync::{run_sync, RunOutcome};
+
+use crate::control::{AgentState, ControlConfig, ObstacleView, SwarmController};
+use crate::control::{TickInput, TickOutput};
+use crate::fleet::DroneTelemetry;
+use crate::params::ImpedanceParams;
+use crate::scene::{v2, Scene};
+use crate::setpoint::{OnboardIntegral, Setpoint};
+use battery::{BatteryPolicy, BatteryWatch};
+use guard::{GuardLimits, GuardStats, SetpointGuard};
+use nalgebra::{Vector2, Vector3};
+use obstacles::{ObstacleSource, Scripted};
+
+/// Timing, tolerances and safety limits of a mission.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MissionConfig {
+    /// Setpoint streaming rate (Hz); the paper's simulation: 48.
+    pub control_hz: f64,
+    /// High-level take-off duration (s).
+    pub takeoff_s: f64,
+    /// High-level landing duration (s).
+    pub land_s: f64,
+    /// The mission ends when the leader is this close to the goal (m).
+    pub goal_tolerance_m: f64,
+    /// Cruise longer than this aborts the mission (s).
+    pub cruise_timeout_s: f64,
+    /// After the leader arrives, followers get this long to reach their slots.
+    pub settle_timeout_s: f64,
+    /// Drones count as settled within this distance of their references (m)
+    pub settle_tolerance_m: f64,
+    /// … and below this horizontal speed (m/s); landing starts from rest.
+    pub settle_speed_mps: f64,
+    /// Before landing, the drones are held still for at most this long (s)
+    /// to come to rest where their landing ends on their references.
+    pub hold_timeout_s: f64,
+    /// Telemetry older than this lands the swarm (s): at 48 Hz that is
+    /// about 14 missed samples, and well inside the firmware's 500 ms
+    /// level-out, so the swarm lands before a drone starts drifting.
+    pub max_telemetry_age_s: f64,
+    /// A live obstacle feed older than this lands the swarm (s): people
+    /// walk about 0.7 m in that time, the soft margin.
+    pub max_obstacle_age_s: f64,
+    /// A measured position this far outside the arena (or above the
+    /// ceiling) lands the swarm (m): the controller's geofence is 0.1 m
+    /// inside, so this is an overshoot of 0.25 m past it.
+    pub arena_breach_m: f64,
+    /// Before take-off each drone must stand this close to its start (m).
+    pub start_tolerance_m: f64,
+    /// Land on a low battery (filtered, sustained); see [`BatteryPolicy`].
+    /// crazyflie.md §1.11: under load the voltage sags; 3.4 V for 2 s leaves
+    /// a margin over the firmware's 3.2 V low and 3.0 V cut-off.
+    pub battery: BatteryPolicy,
+    /// The host-side guard's speed limit (m/s): above the controller's own
+    /// 1.5 m/s safety limit, so it only ever catches a controller fault.
+    pub guard_speed_mps: f64,
+    /// The guard's minimum setpoint separation (m): above the 0.1 m at which
+    /// two drones count as colliding.
+    pub guard_min_separation_m: f64,
+}
+
+impl Default for MissionConfig {
+    fn default() -> Self {
+        MissionConfig {
+            control_hz: 48.0,
+            takeoff_s: 3.0,
+            land_s: 3.0,
+            goal_tolerance_m: 0.1,
+            cruise_timeout_s: 60.0,
+            settle_timeout_s: 4.0,
+            settle_tolerance_m: 0.15,
+            settle_speed_mps: 0.1,
+            hold_timeout_s: 2.0,
+            max_telemetry_age_s: 0.3,
+            max_obstacle_age_s: 1.0,
+            arena_breach_m: 0.15,
+            start_tolerance_m: 0.3,
+            battery: BatteryPolicy {
+                land_below_v: 3.4,
+                for_s: 2.0,
+                filter_s: 0.5,
+            },
+            guard_speed_mps: 2.0,
+            guard_min_separation_m: 0.15,
+        }
+    }
+}
+
+impl MissionConfig {
+    /// The longest a mission can last before a runner gives up on it (s).
+    pub fn max_duration_s(&self) -> f64 {
+        self.takeoff_s
+            + TAKEOFF_GRACE_S
+            + self.cruise_timeout_s
+            + self.settle_timeout_s
+            + self.hold_timeout_s
+            + self.land_s
+            + LANDING_GRACE_S
+            + 2.0
+    }
+}
+
+/// A take-off may take this much longer than its planned duration (s).
+const TAKEOFF_GRACE_S: f64 = 5.0;
+/// A landing may take this much longer than its planned duration (s).
+const LANDING_GRACE_S: f64 = 3.0;
+/// A drone counts as down below this height (m).
+const DOWN_M: f64 = 0.05;
+
+/// Where the mission is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Phase {
+    Start,
+    TakingOff {
+        since_s: f64,
+    },
+    Cruise {
+        since_s: f64,
+    },
+    Settle {
+        since_s: f64,
+    },
+    /// Before landing: the references stopped, every drone brought to rest
+    /// where its landing will end on its reference
+    /// (`SwarmController::hold_tick`).
+    Hold {
+        since_s: f64,
+    },
+    Landing {
+        since_s: f64,
+        abort: Option<Abort>,
+    },
+    Done,
+    Aborted(Abort),
+}
+
+/// What the fleet must do this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Action<'a> {
+    /// Nothing new (a high-level manoeuvre is under way).
+    Wait,
+    TakeOff {
+        height_m: f64,
+        duration_s: f64,
+    },
+    /// One setpoint per drone, index 0 the leader.
+    Stream(&'a [Setpoint]),
+    /// End the stream and land every drone where it is.
+    Land {
+        duration_s: f64,
+    },
+    /// Landed: motors off.
+    MotorsOff,
+    /// Motors off now, at any height.
+    EmergencyStop,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum MissionError {
+    #[error("cannot set up the controller: {0}")]
+    Control(#[from] crate::control::ControlError),
+    #[error("the control rate must be a positive number of Hz, found {0}")]
+    Rate(f64),
+    #[error("the fleet's onboard-integral model is invalid: {0:?}")]
+    Onboard(OnboardIntegral),
+}
+
+/// The mission state machine. Drone 0 is the leader.
+pub struct Mission {
+    scene: Scene,
+    cfg: MissionConfig,
+    controller: SwarmController,
+    phase: Phase,
+    starts_m: Vec<Vector3<f64>>,
+    followers: Vec<AgentState>,
+    obstacle_source: Box<dyn ObstacleSource>,
+    obstacles: Vec<ObstacleView>,
+    out: TickOutput,
+    setpoints: Vec<Setpoint>,
+    targets: Vec<Vector3<f64>>,
+    guard: SetpointGuard,
+    streaming: bool,
+    batteries: Vec<BatteryWatch>,
+    reached_at_s: Option<f64>,
+    last_tick_s: Option<f64>,
+}
+
+impl Mission {
+    /// A mission over `scene` flying `params`, for a fleet whose drones'
+    /// onboard position controller is `onboard` (`Fleet::onboard_integral`:
+    /// the simulator's PID integrates its error, the Crazyflie firmware's
+    /// does not). Obstacles follow the scene's scripted paths until
+    /// [`Mission::with_obstacle_source`] says otherwise.
+    pub fn new(
+        scene: &Scene,
+        params: ImpedanceParams,
+        cfg: MissionConfig,
+        control: ControlConfig,
+        onboard: OnboardIntegral,
+    ) -> Result<Mission, MissionError> {
+        if !(cfg.control_hz.is_finite() && cfg.control_hz > 0.0) {
+            return Err(MissionError::Rate(cfg.control_hz));
+        }
+        if !onboard.is_valid() {
+            return Err(MissionError::Onboard(onboard));
+        }
+        let control = ControlConfig {
+            control_hz: cfg.control_hz,
+            ..control
+        };
+        let n = scene.swarm.followers as usize;
+        let controller = SwarmController::new(params, n, control, v2(scene.start), scene.altitude)?
+            .with_onboard(onboard);
+        let starts_m = controller
+            .start_positions(&scene.arena)
+            .into_iter()
+            .map(|p| Vector3::new(p.x, p.y, 0.0))
+            .collect();
+        let guard = SetpointGuard::new(
+            &scene.arena,
+            GuardLimits {
+                fence_margin_m: control.geofence_margin_m,
+                ceiling_margin_m: control.ceiling_margin_m,
+                max_speed_mps: cfg.guard_speed_mps,
+                min_separation_m: cfg.guard_min_separation_m,
+            },
+            n + 1,
+        );
+        Ok(Mission {
+            scene: scene.clone(),
+            cfg,
+            controller,
+            phase: Phase::Start,
+            starts_m,
+            followers: Vec::with_capacity(n),
+            obstacle_source: Box::new(Scripted::new(scene)),
+            obstacles: Vec::new(),
+            out: TickOutput::default(),
+            setpoints: Vec::with_capacity(n + 1),
+            targets: Vec::with_capacity(n + 1),
+            guard,
+            streaming: false,
+            batteries: vec![BatteryWatch::default(); n + 1],
+            reached_at_s: None,
+            last_tick_s: None,
+        })
+    }
+
+    /// Take the obstacles from `source` (a live feed) instead of the scene's
+    /// scripted paths.
+    pub fn with_obstacle_source(mut self, source: Box<dyn ObstacleSource>) -> Mission {
+        self.obstacle_source = source;
+        self
+    }
+
+    /// Where the drones stand before take-off, [leader, followers…].
+    pub fn start_positions(&self) -> &[Vector3<f64>] {
+        &self.starts_m
+    }
+
+    /// The drone farthest (horizontally) from its start position and that
+    /// distance, when it exceeds the start tolerance.
+    pub fn misplaced(&self, tel: &[DroneTelemetry]) -> Option<(usize, f64)> {
+        tel.iter()
+            .zip(&self.starts_m)
+            .map(|(d, s)| (d.pos_m.xy() - s.xy()).norm())
+            .enumerate()
+            .filter(|(_, d)| d.is_nan() || *d > self.cfg.start_tolerance_m)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    pub fn phase(&self) -> &Phase {
+        &self.phase
+    }
+
+    pub fn config(&self) -> &MissionConfig {
+        &self.cfg
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// When the leader first came within the goal tolerance (mission time).
+    pub fn reached_goal_at_s(&self) -> Option<f64> {
+        self.reached_at_s
+    }
+
+    /// The setpoints of the last streamed tick as sent (after the guard),
+    /// [leader, followers…].
+    pub fn targets_m(&self) -> &[Vector3<f64>] {
+        &self.targets
+    }
+
+    /// Obstacle-link deflections of the last cruise tick, per drone.
+    pub fn deflections_m(&self) -> &[f64] {
+        &self.out.deflection_m
+    }
+
+    /// How often the host-side guard changed a setpoint.
+    pub fn guard_stats(&self) -> GuardStats {
+        self.guard.stats()
+    }
+
+    /// The abort, once the mission aborted (while landing or after).
+    pub fn abort(&self) -> Option<&Abort> {
+        match &self.phase {
+            Phase::Landing { abort, .. } => abort.as_ref(),
+            Phase::Aborted(a) => Some(a),
+            _ => None,
+        }
+    }
+
+    pub fn is_finished(&self) -> bool {
+        matches!(self.phase, Phase::Done | Phase::Aborted(_))
+    }
+
+    /// True while drones may be in the air (take-off to the end of landing).
+    pub fn airborne(&self) -> bool {
+        !matches!(self.phase, Phase::Start | Phase::Done | Phase::Aborted(_))
+    }
+
+    /// Land now for `abort` (an operator's Ctrl-C, a fleet error). From the
+    /// ground the mission just ends; while landing it keeps landing (the
+    /// first reason is kept); after the end nothing changes.
+    pub fn interrupt(&mut self, abort: Abort) -> Action<'_> {
+        match &mut self.phase {
+            Phase::Start => {
+                self.phase = Phase::Aborted(abort);
+                Action::Wait
+            }
+            Phase::Landing { abort: a, .. } => {
+                if a.is_none() {
+                    *a = Some(abort);
+                }
+                Action::Wait
+            }
+            Phase::Done | Phase::Aborted(_) => Action::Wait,
+            _ => self.land_for(abort),
+        }
+    }
+
+    /// The motors were cut at any height (second Ctrl-C): the mission ends.
+    pub fn stopped(&mut self, abort: Abort) {
+        self.streaming = false;
+        self.phase = Phase::Aborted(abort);
+    }
+
+    fn land_for(&mut self, abort: Abort) -> Action<'_> {
+        self.phase = Phase::Landing {
+            since_s: abort.at_s,
+            abort: Some(abort),
+        };
+        self.streaming = false;
+        Action::Land {
+            duration_s: self.cfg.land_s,
+        }
+    }
+
+    fn fail(&mut self, now_s: f64, drone: Option<usize>, reason: AbortReason) -> Action<'_> {
+        self.land_for(Abort::new(now_s, drone, reason))
+    }
+
+    /// The first reason this telemetry must end the flight, if any.
+    fn check(
+        &mut self,
+        tel: &[DroneTelemetry],
+        now_s: f64,
+    ) -> Option<(Option<usize>, AbortReason)> {
+        if tel.len() != self.starts_m.len() {
+            return Some((
+                None,
+                AbortReason::BadTelemetry(format!(
+                    "{} drones reported, {} expected",
+                    tel.len(),
+                    self.starts_m.len()
+                )),
+            ));
+        }
+        for (i, d) in tel.iter().enumerate() {
+            if let Some(f) = d.fault {
+                return Some((Some(i), AbortReason::Fault(f)));
+            }
+            if !d
+                .pos_m
+                .iter()
+                .chain(d.vel_mps.iter())
+                .all(|v| v.is_finite())
+            {
+                return Some((
+                    Some(i),
+                    AbortReason::BadTelemetry("non-finite position or velocity".into()),
+                ));
+            }
+            if d.age_s.is_nan() || d.age_s > self.cfg.max_telemetry_age_s {
+                return Some((
+                    Some(i),
+                    AbortReason::StaleTelemetry {
+                        age_s: d.age_s,
+                        limit_s: self.cfg.max_telemetry_age_s,
+                    },
+                ));
+            }
+        }
+        let a = &self.scene.arena;
+        let m = self.cfg.arena_breach_m;
+        for (i, d) in tel.iter().enumerate() {
+            let p = d.pos_m;
+            if p.x < a.min[0] - m
+                || p.x > a.max[0] + m
+                || p.y < a.min[1] - m
+                || p.y > a.max[1] + m
+                || p.z > a.ceiling
+            {
+                return Some((
+                    Some(i),
+                    AbortReason::LeftArena {
+                        pos_m: [p.x, p.y, p.z],
+                    },
+                ));
+            }
+        }
+        let policy = self.cfg.battery;
+        for (i, (d, w)) in tel.iter().zip(&mut self.batteries).enumerate() {
+            if let Some((filtered_v, for_s)) = w.update(d.battery_v, now_s, &policy) {
+                return Some((
+                    Some(i),
+                    AbortReason::LowBattery {
+                        filtered_v,
+                        threshold_v: policy.land_below_v,
+                        for_s,
+                    },
+                ));
+            }
+        }
+        if let Some(age_s) = self.obstacle_source.age_s(now_s) {
+            if age_s.is_nan() || age_s > self.cfg.max_obstacle_age_s {
+                return Some((
+                    None,
+                    AbortReason::StaleObstacles {
+                        age_s,
+                        limit_s: self.cfg.max_obstacle_age_s,
+                    },
+                ));
+            }
+        }
+        None
+    }
+
+    /// One tick: telemetry of every drone (index 0 the leader) at `now_s`.
+    pub fn tick(&mut self, tel: &[DroneTelemetry], now_s: f64) -> Action<'_> {
+        if self.airborne() && !matches!(self.phase, Phase::Landing { .. }) {
+            if let Some((drone, reason)) = self.check(tel, now_s) {
+                return self.fail(now_s, drone, reason);
+            }
+        }
+        match self.phase.clone() {
+            Phase::Start => {
+                if tel.len() != self.starts_m.len() {
+                    self.phase = Phase::Aborted(Abort::new(
+                        now_s,
+                        None,
+                        AbortReason::BadTelemetry(format!(
+                            "{} drones reported, {} expected",
+                            tel.len(),
+                            self.starts_m.len()
+                        )),
+                    ));
+                    return Action::Wait;
+                }
+                if let Some((i, f)) = tel
+                    .iter()
+                    .enumerate()
+                    .find_map(|(i, d)| d.fault.map(|f| (i, f)))
+                {
+                    self.phase = Phase::Aborted(Abort::new(now_s, Some(i), AbortReason::Fault(f)));
+                    return Action::Wait;
+                }
+                if let Some((i, distance_m)) = self.misplaced(tel) {
+                    self.phase = Phase::Aborted(Abort::new(
+                        now_s,
+                        Some(i),
+                        AbortReason::NotAtStart {
+                            distance_m,
+                            limit_m: self.cfg.start_tolerance_m,
+                        },
+                    ));
+                    return Action::Wait;
+                }
+                self.phase = Phase::TakingOff { since_s: now_s };
+                Action::TakeOff {
+                    height_m: self.scene.altitude,
+                    duration_s: self.cfg.takeoff_s,
+                }
+            }
+            Phase::TakingOff { since_s } => {
+                let up = tel.iter().all(|d| {
+                    (d.pos_m.z - self.scene.altitude).abs() < 0.1 && d.vel_mps.norm() < 0.3
+                });
+                if now_s - since_s >= self.cfg.takeoff_s && up {
+                    self.phase = Phase::Cruise { since_s: now_s };
+                    return self.control_tick(tel, now_s);
+                }
+                if now_s - since_s > self.cfg.takeoff_s + TAKEOFF_GRACE_S {
+                    return self.fail(now_s, None, AbortReason::TakeoffFailed);
+                }
+                Action::Wait
+            }
+            Phase::Cruise { since_s } => {
+                let goal = self.scene.goal_at(now_s);
+                let leader = Vector2::new(tel[0].pos_m.x, tel[0].pos_m.y);
+                if (leader - goal).norm() <= self.cfg.goal_tolerance_m {
+                    self.reached_at_s = Some(now_s);
+                    self.phase = Phase::Settle { since_s: now_s };
+                } else if now_s - since_s > self.cfg.cruise_timeout_s {
+                    let limit_s = self.cfg.cruise_timeout_s;
+                    return self.fail(now_s, None, AbortReason::CruiseTimeout { limit_s });
+                }
+                self.control_tick(tel, now_s)
+            }
+            Phase::Settle { since_s } => {
+                let settled = self.out.ref_pos_m.len() == tel.len()
+                    && tel
+                        .iter()
+                        .zip(&self.out.ref_pos_m)
+                        .all(|(d, t)| (d.pos_m - t).norm() < self.cfg.settle_tolerance_m)
+                    && self.at_rest(tel);
+                if settled || now_s - since_s > self.cfg.settle_timeout_s {
+                    // Bring every drone to rest where its landing will
+                    // end on its reference (see `SwarmController::hold_tick`).
+                    self.phase = Phase::Hold { since_s: now_s };
+                    return self.hold_tick(tel, now_s);
+                }
+                self.control_tick(tel, now_s)
+            }
+            Phase::Hold { since_s } => {
+                let held = self.out.ref_pos_m.len() == tel.len()
+                    && tel
+                        .iter()
+                        .zip(&self.out.ref_pos_m)
+                        .all(|(d, h)| (d.pos_m.xy() - h.xy()).norm() < HOLD_TOLERANCE_M);
+                if (held && self.at_rest(tel)) || now_s - since_s > self.cfg.hold_timeout_s {
+                    self.phase = Phase::Landing {
+                        since_s: now_s,
+                        abort: None,
+                    };
+                    self.streaming = false;
+                    return Action::Land {
+                        duration_s: self.cfg.land_s,
+                    };
+                }
+                self.hold_tick(tel, now_s)
+            }
+            Phase::Landing { since_s, abort } => {
+                // The drones fly their own landing; bad telemetry now only
+                // means waiting out the landing time.
+                let down = tel.len() == self.starts_m.len()
+                    && tel.iter().all(|d| d.pos_m.z < DOWN_M || d.fault.is_some());
+                if down || now_s - since_s > self.cfg.land_s + LANDING_GRACE_S {
+                    self.phase = match abort {
+                        Some(a) => Phase::Aborted(a),
+                        None => Phase::Done,
+                    };
+                    return Action::MotorsOff;
+                }
+                Action::Wait
+            }
+            Phase::Done | Phase::Aborted(_) => Action::Wait,
+        }
+    }
+
+    /// Every drone slower than the settle speed (horizontally).
+    fn at_rest(&self, tel: &[DroneTelemetry]) -> bool {
+        tel.iter()
+            .all(|d| d.vel_mps.xy().norm() < self.cfg.settle_speed_mps)
+    }
+
+    fn control_tick(&mut self, tel: &[DroneTelemetry], now_s: f64) -> Action<'_> {
+        self.drive(tel, now_s, false)
+    }
+
+    fn hold_tick(&mut self, tel: &[DroneTelemetry], now_s: f64) -> Action<'_> {
+        self.drive(tel, now_s, true)
+    }
+
+    /// One controller tick (`hold`: the pre-landing hold), its setpoints
+    /// through the guard.
+    fn drive(&mut self, tel: &[DroneTelemetry], now_s: f64, hold: bool) -> Action<'_> {
+        let dt_s = match self.last_tick_s {
+            Some(t) if now_s > t => now_s - t,
+            _ => 1.0 / self.cfg.control_hz,
+        };
+        self.last_tick_s = Some(now_s);
+        let agent = |d: &DroneTelemetry| AgentState {
+            pos_m: d.pos_m,
+            vel_mps: d.vel_mps,
+        };
+        self.followers.clear();
+        self.followers.extend(tel[1..].iter().map(agent));
+        self.obstacle_source
+            .obstacles_at(now_s, &mut self.obstacles);
+        let input = TickInput {
+            t_s: now_s,
+            dt_s,
+            leader: agent(&tel[0]),
+            followers: &self.followers,
+            goal_m: self.scene.goal_at(now_s),
+            obstacles: &self.obstacles,
+            arena: &self.scene.arena,
+        };
+        if hold {
+            self.controller.hold_tick(&input, &mut self.out);
+        } else {
+            self.controller.tick(&input, &mut self.out);
+        }
+        let valid = self.out.targets_m.len() == tel.len()
+            && self
+                .out
+                .targets_m
+                .iter()
+                .all(|t| t.iter().all(|v| v.is_finite()));
+        if !valid {
+            // Never send a NaN: land where the drones are.
+            return self.fail(now_s, None, AbortReason::NoValidSetpoint);
+        }
+        if !self.streaming {
+            self.guard.begin(tel.iter().map(|d| d.pos_m));
+            self.streaming = true;
+        }
+        self.targets.clear();
+        self.targets.extend_from_slice(&self.out.targets_m);
+        if let Err(e) = self.guard.apply(&mut self.targets, dt_s) {
+            return self.fail(now_s, None, AbortReason::Guard(e));
+        }
+        self.setpoints.clear();
+        self.setpoints
+            .extend(self.targets.iter().map(|t| Setpoint::Position {
+                pos_m: *t,
+                yaw_rad: 0.0,
+            }));
+        Action::Stream(&self.setpoints)
+    }
+}
+
+/// A held drone counts as in place this close to its hold point (m).
+const HOLD_TOLERANCE_M: f64 = 0.05;
+
+#[cfg(test)]
+mod tests;
