@@ -525,3 +525,92 @@ async fn retrieve_image_carries_observed_and_gives_mixed_scenes_soft_params() {
     assert!(p["stiffness"].as_f64().unwrap() <= 0.9, "{p}");
     assert!(!err.contains(KEY));
 }
+
+/// `fly --image` goes through perception and retrieval exactly as
+/// `retrieve --image` does, then flies what was seen (here on the
+/// simulator: a person near the top wall, a stand near the bottom, no gate).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fly_image_perceives_and_retrieves_as_retrieve_image_does() {
+    let server = MockServer::start().await;
+    mount_models(&server).await;
+    mount_answers(
+        &server,
+        [
+            (
+                "human",
+                r#" <points x1="50.0" y1="12.0" alt="human">human</points>"#,
+                "stop",
+            ),
+            (
+                "stand",
+                r#" <points x1="75.0" y1="85.0" alt="stand">stand</points>"#,
+                "stop",
+            ),
+            ("gate", "There are none.", "stop"),
+        ],
+    )
+    .await;
+    let url = format!("{}/v1", server.uri());
+    let dir = tempfile::tempdir().unwrap();
+    let img = write_image(dir.path(), "arena.png", 640, 480, ImageFormat::Png);
+    let img = img.display().to_string();
+    let out_dir = dir.path().join("fly").display().to_string();
+    let common = vec![
+        "--image".to_string(),
+        img,
+        "--start".into(),
+        "-1.5,0".into(),
+        "--goal".into(),
+        "1.5,0".into(),
+        "--arena".into(),
+        "-2,-2,2,2".into(),
+        "--vlm-url".into(),
+        url,
+        "--vlm-retries".into(),
+        "1".into(),
+        "--json".into(),
+    ];
+    let run = |cmd: Vec<String>| {
+        Command::new(env!("CARGO_BIN_EXE_impedancegpt"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(cmd)
+            .env("IMPEDANCEGPT_VLM_API_KEY", KEY)
+            .output()
+            .unwrap()
+    };
+    let (c1, c2) = (common.clone(), common);
+    let (retrieved, flown) = tokio::task::spawn_blocking(move || {
+        let mut r = vec!["retrieve".to_string()];
+        r.extend(c1);
+        let mut f: Vec<String> = ["fly", "--sim", "--fast", "--no-plots", "--out", &out_dir]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        f.extend(c2);
+        (run(r), run(f))
+    })
+    .await
+    .unwrap();
+    assert_eq!(
+        retrieved.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&retrieved.stderr)
+    );
+    assert_eq!(
+        flown.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&flown.stderr)
+    );
+    let r: Value = serde_json::from_slice(&retrieved.stdout).unwrap();
+    let f: Value = serde_json::from_slice(&flown.stdout).unwrap();
+    for k in ["description", "observed", "scenario", "params", "distance"] {
+        assert_eq!(f["retrieval"][k], r[k], "{k}");
+    }
+    assert_eq!(r["observed"]["kind"], "mixed");
+    assert_eq!(f["reached_goal"], true);
+    assert_eq!(f["collisions"], 0);
+    // Six chat requests: three per command.
+    assert_eq!(chat_requests(&server).await.len(), 6);
+}

@@ -394,7 +394,14 @@ async fn fly_sim(
                 checks: vec![position_check(&m, &tel, i)],
             })
             .collect::<Vec<_>>();
-        return Ok(print_dry_run(global, scene, chosen, &checks));
+        let ok = checks.iter().all(DronePreflight::ok);
+        let (report, text) = dry_run_text(scene, chosen, &checks);
+        if global.json {
+            println!("{report}");
+        } else {
+            print!("{text}");
+        }
+        return Ok(if ok { 0 } else { 3 });
     }
     let mut interrupts = ctrl_c(global.quiet);
     if let Some(c) = &clock {
@@ -420,7 +427,12 @@ async fn fly_sim(
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join("fly-sim").join(&scene.name));
-    finish(global, a, scene, chosen, &f, &m, &reports, &[], mode, &dir)?;
+    let (report, text) = finish(scene, chosen, &f, &m, &reports, &[], mode, &dir, a.no_plots)?;
+    if global.json {
+        println!("{report}");
+    } else {
+        print!("{text}");
+    }
     Ok(if f.succeeded() { 0 } else { 1 })
 }
 
@@ -432,18 +444,11 @@ async fn fly_radio(
     cfg: MissionConfig,
     specs: Vec<DroneSpec>,
 ) -> anyhow::Result<u8> {
-    let radio_fail = |e: RadioError| {
-        if e.is_input() {
-            error::input(e)
-        } else {
-            error::external(e)
-        }
-    };
     if specs
         .iter()
         .any(|s| matches!(uri::parse_uri(&s.uri), Ok(LinkUri::Radio(_))))
     {
-        radio::check_usb_present().map_err(radio_fail)?;
+        radio::check_usb_present().map_err(radio_error)?;
     }
     let toc_dir = a
         .toc_cache
@@ -466,43 +471,137 @@ async fn fly_radio(
         r.map_err(|e| match (e, panics.first()) {
             // The first panic (inside rusb) says most.
             (RadioError::NoRadio(m), Some(first)) if !m.contains(first.as_str()) => {
-                radio_fail(RadioError::NoRadio(format!("{m}; first: {first}")))
+                radio_error(RadioError::NoRadio(format!("{m}; first: {first}")))
             }
-            (e, _) => radio_fail(e),
+            (e, _) => radio_error(e),
         })?
     };
-    let pre = PreflightOptions {
-        min_battery_v: a.min_battery_v,
-        arm: !a.dry_run,
-        reset_estimator: true,
-        estimator_timeout_s: 10.0,
-    };
-    if !global.quiet {
-        eprintln!("pre-flight checks…");
-    }
-    let mut checks = fleet.preflight(&pre).await;
     let feed = fly_feed::start(a.obstacle_feed.as_deref(), scene, cfg.max_obstacle_age_s)?;
-    let clock = feed.as_ref().map(|f| f.0.clone());
-    let mut m = mission_for(
+    let plan = RadioPlan {
         scene,
         chosen,
         cfg,
+        preflight: PreflightOptions {
+            min_battery_v: a.min_battery_v,
+            arm: !a.dry_run,
+            reset_estimator: true,
+            estimator_timeout_s: 10.0,
+        },
+        dry_run: a.dry_run,
+        watchdog: !a.no_watchdog,
+        no_plots: a.no_plots,
+        out_dir: a.out.clone().unwrap_or_else(|| {
+            let stamp = humantime::format_rfc3339_seconds(std::time::SystemTime::now())
+                .to_string()
+                .replace(':', "");
+            PathBuf::from("out")
+                .join("fly")
+                .join(format!("{}-{stamp}", scene.name))
+        }),
+        progress: !(global.quiet || global.json),
+    };
+    let interrupts = ctrl_c(global.quiet);
+    let end = fly_connected(fleet, &plan, interrupts, feed).await?;
+    if global.json {
+        println!("{}", end.report);
+    } else {
+        print!("{}", end.human);
+    }
+    if let Some(e) = end.radio_failure {
+        return Err(error::external(anyhow::anyhow!(e)).context("the flight's radio failed"));
+    }
+    Ok(end.code)
+}
+
+/// A radio error with its exit class: a bad URI is input (2), the rest 3.
+pub fn radio_error(e: RadioError) -> anyhow::Error {
+    if e.is_input() {
+        error::input(e)
+    } else {
+        error::external(e)
+    }
+}
+
+/// Everything a flight of connected drones needs besides the drones.
+pub struct RadioPlan<'a> {
+    pub scene: &'a Scene,
+    pub chosen: &'a Chosen,
+    pub cfg: MissionConfig,
+    pub preflight: PreflightOptions,
+    /// Run the checks, print them, fly nothing.
+    pub dry_run: bool,
+    /// Keep the supervisor's emergency-stop watchdog alive (and armed).
+    pub watchdog: bool,
+    pub no_plots: bool,
+    pub out_dir: PathBuf,
+    /// Phase changes on stderr.
+    pub progress: bool,
+}
+
+/// How a flight of connected drones ended.
+#[derive(Debug)]
+pub struct FlightEnd {
+    /// 0 done and landed, 1 aborted or goal missed; a dry run: 0 ready, 3 not.
+    pub code: u8,
+    /// What `--json` prints (and report.json holds, for a flight).
+    pub report: serde_json::Value,
+    /// What a person reads.
+    pub human: String,
+    /// The fleet failed mid-flight (the drones were told to land): exit 3.
+    pub radio_failure: Option<String>,
+}
+
+/// Fly connected drones: the pre-flight checks (a failing one refuses the
+/// flight, exit 3), then the mission on the real-time runner with
+/// `interrupts` (Ctrl-C), then the trajectory, the plots and report.json in
+/// `plan.out_dir` — written for every flight, aborted or not — and the
+/// drones disconnected. What `fly` does after connecting; the fake-Crazyflie
+/// tests call it with links to fakes.
+pub async fn fly_connected(
+    mut fleet: CrazyflieFleet,
+    plan: &RadioPlan<'_>,
+    mut interrupts: Interrupts,
+    feed: Option<(
+        fly_feed::FeedClock,
+        Box<dyn crate::mission::obstacles::ObstacleSource>,
+    )>,
+) -> anyhow::Result<FlightEnd> {
+    if plan.progress {
+        eprintln!("pre-flight checks…");
+    }
+    let mut checks = fleet.preflight(&plan.preflight).await;
+    let clock = feed.as_ref().map(|f| f.0.clone());
+    let mut m = match mission_for(
+        plan.scene,
+        plan.chosen,
+        plan.cfg,
         fleet.onboard_integral(),
         feed.map(|f| f.1),
-    )?;
-    let mut fleet = fleet;
+    ) {
+        Ok(m) => m,
+        Err(e) => {
+            fleet.close().await;
+            return Err(e);
+        }
+    };
     let mut tel = Vec::new();
     fleet.telemetry(&mut tel)?;
     for (i, c) in checks.iter_mut().enumerate() {
         c.checks.push(position_check(&m, &tel, i));
     }
     let all_ok = checks.iter().all(DronePreflight::ok);
-    if a.dry_run || !all_ok {
+    if plan.dry_run || !all_ok {
         fleet.close().await;
-        let code = print_dry_run(global, scene, chosen, &checks);
-        if a.dry_run {
-            return Ok(code);
+        let (report, human) = dry_run_text(plan.scene, plan.chosen, &checks);
+        if plan.dry_run {
+            return Ok(FlightEnd {
+                code: if all_ok { 0 } else { 3 },
+                report,
+                human,
+                radio_failure: None,
+            });
         }
+        eprint!("{human}");
         let failed: Vec<String> = checks
             .iter()
             .filter(|c| !c.ok())
@@ -510,14 +609,13 @@ async fn fly_radio(
             .collect();
         return Err(error::external(RadioError::Preflight(failed.join(" | "))));
     }
-    if !a.no_watchdog {
+    if plan.watchdog {
         fleet.keep_watchdogs_alive();
     }
-    let mut interrupts = ctrl_c(global.quiet);
     if let Some(c) = &clock {
         c.start();
     }
-    let mut on_phase = progress(global.quiet || global.json);
+    let mut on_phase = progress(!plan.progress);
     let run = mission::run_realtime(
         &mut m,
         &mut fleet,
@@ -528,16 +626,24 @@ async fn fly_radio(
     .await;
     let (outcome, fleet_error) = match run {
         Ok(o) => (o, None),
-        Err((e, o)) => (*o, Some(e)),
+        Err((e, o)) => (*o, Some(e.to_string())),
     };
     let reports = fleet.reports();
+    // "follower 2 (radio://…)" or, for a named drone, "follower 2 (cf3, radio://…)".
     let names: Vec<String> = fleet
         .specs()
         .iter()
-        .map(|s| format!("{}, {}", s.name, s.uri))
+        .enumerate()
+        .map(|(i, s)| {
+            if s.name == crate::mission::abort::role_name(i).replace("the ", "") {
+                s.uri.clone()
+            } else {
+                format!("{}, {}", s.name, s.uri)
+            }
+        })
         .collect();
     fleet.close().await;
-    let metrics = report::metrics(scene, &outcome.trajectory, outcome.reached_goal_at_s);
+    let metrics = report::metrics(plan.scene, &outcome.trajectory, outcome.reached_goal_at_s);
     let failure = if let Some(e) = &fleet_error {
         Some(format!("the radio failed: {e}"))
     } else if metrics.collisions > 0 {
@@ -558,21 +664,23 @@ async fn fly_radio(
         metrics,
         failure,
     };
-    let dir = a.out.clone().unwrap_or_else(|| {
-        let stamp = humantime::format_rfc3339_seconds(std::time::SystemTime::now())
-            .to_string()
-            .replace(':', "");
-        PathBuf::from("out")
-            .join("fly")
-            .join(format!("{}-{stamp}", scene.name))
-    });
-    finish(
-        global, a, scene, chosen, &f, &m, &reports, &checks, "radio", &dir,
+    let (report, human) = finish(
+        plan.scene,
+        plan.chosen,
+        &f,
+        &m,
+        &reports,
+        &checks,
+        "radio",
+        &plan.out_dir,
+        plan.no_plots,
     )?;
-    if let Some(e) = fleet_error {
-        return Err(error::external(anyhow::anyhow!(e)).context("the flight's radio failed"));
-    }
-    Ok(if f.succeeded() { 0 } else { 1 })
+    Ok(FlightEnd {
+        code: if f.succeeded() { 0 } else { 1 },
+        report,
+        human,
+        radio_failure: fleet_error,
+    })
 }
 
 /// Is drone `i` where the mission places it before take-off?
@@ -611,63 +719,49 @@ fn position_check(m: &Mission, tel: &[DroneTelemetry], i: usize) -> Check {
     }
 }
 
-/// Print the pre-flight checks; 0 when all pass, 3 otherwise.
-fn print_dry_run(
-    global: &GlobalArgs,
+/// The pre-flight checks as JSON and as text.
+fn dry_run_text(
     scene: &Scene,
     chosen: &Chosen,
     checks: &[DronePreflight],
-) -> u8 {
+) -> (serde_json::Value, String) {
     let ok = checks.iter().all(DronePreflight::ok);
-    if global.json {
-        println!(
-            "{}",
-            json!({ "dry_run": true, "ok": ok, "scene": scene.name,
-                    "params": chosen.params, "drones": checks })
-        );
-    } else {
-        for c in checks {
-            println!(
-                "{} ({}): {}",
-                c.name,
-                c.uri,
-                if c.ok() { "ready" } else { "NOT READY" }
-            );
-            for k in &c.checks {
-                println!(
-                    "  {} {:<10} {}",
-                    if k.ok { "ok  " } else { "FAIL" },
-                    k.name,
-                    k.detail
-                );
-            }
+    let report = json!({ "dry_run": true, "ok": ok, "scene": scene.name,
+                         "params": chosen.params, "drones": checks });
+    let mut s = String::new();
+    for c in checks {
+        s.push_str(&format!(
+            "{} ({}): {}\n",
+            c.name,
+            c.uri,
+            if c.ok() { "ready" } else { "NOT READY" }
+        ));
+        for k in &c.checks {
+            s.push_str(&format!(
+                "  {} {:<10} {}\n",
+                if k.ok { "ok  " } else { "FAIL" },
+                k.name,
+                k.detail
+            ));
         }
-        let p = &chosen.params;
-        println!(
-            "scene {} with {} follower(s); params m {:.2} kg, k {:.2} N/m, d {:.2} N·s/m, F {:.2} N, c {:.2} m",
-            scene.name, scene.swarm.followers, p.mass, p.stiffness, p.damping, p.force, p.separation
-        );
-        println!(
-            "{}",
-            if ok {
-                "all pre-flight checks passed"
-            } else {
-                "pre-flight checks FAILED"
-            }
-        );
     }
-    if ok {
-        0
+    let p = &chosen.params;
+    s.push_str(&format!(
+        "scene {} with {} follower(s); params m {:.2} kg, k {:.2} N/m, d {:.2} N·s/m, F {:.2} N, c {:.2} m\n",
+        scene.name, scene.swarm.followers, p.mass, p.stiffness, p.damping, p.force, p.separation
+    ));
+    s.push_str(if ok {
+        "all pre-flight checks passed\n"
     } else {
-        3
-    }
+        "pre-flight checks FAILED\n"
+    });
+    (report, s)
 }
 
-/// Write the trajectory, the plots and report.json; print the result.
+/// Write the trajectory, the plots and report.json; the report and the
+/// text for a person.
 #[allow(clippy::too_many_arguments)]
 fn finish(
-    global: &GlobalArgs,
-    a: &FlyArgs,
     scene: &Scene,
     chosen: &Chosen,
     f: &Flight,
@@ -676,9 +770,11 @@ fn finish(
     checks: &[DronePreflight],
     mode: &str,
     dir: &std::path::Path,
-) -> anyhow::Result<()> {
-    let outputs = write_outputs(dir, scene, f, a.no_plots)?;
+    no_plots: bool,
+) -> anyhow::Result<(serde_json::Value, String)> {
+    let outputs = write_outputs(dir, scene, f, no_plots)?;
     let mut v = flight_json(scene, &chosen.retrieval, f, &outputs);
+    let report_path = dir.join("report.json");
     if let Some(map) = v.as_object_mut() {
         map.insert("mode".into(), json!(mode));
         map.insert(
@@ -690,17 +786,12 @@ fn finish(
         if !checks.is_empty() {
             map.insert("preflight".into(), json!(checks));
         }
-        let report_path = dir.join("report.json");
         map.insert("report".into(), json!(report_path));
-        std::fs::write(&report_path, format!("{v:#}\n"))
-            .with_context(|| format!("writing {}", report_path.display()))?;
     }
-    if global.json {
-        println!("{v}");
-    } else {
-        print!("{}", human(scene, chosen, f, reports, &outputs, dir));
-    }
-    Ok(())
+    std::fs::write(&report_path, format!("{v:#}\n"))
+        .with_context(|| format!("writing {}", report_path.display()))?;
+    let text = human(scene, chosen, f, reports, &outputs, dir);
+    Ok((v, text))
 }
 
 fn human(

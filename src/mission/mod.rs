@@ -476,24 +476,10 @@ impl Mission {
         }
         match self.phase.clone() {
             Phase::Start => {
-                if tel.len() != self.starts_m.len() {
-                    self.phase = Phase::Aborted(Abort::new(
-                        now_s,
-                        None,
-                        AbortReason::BadTelemetry(format!(
-                            "{} drones reported, {} expected",
-                            tel.len(),
-                            self.starts_m.len()
-                        )),
-                    ));
-                    return Action::Wait;
-                }
-                if let Some((i, f)) = tel
-                    .iter()
-                    .enumerate()
-                    .find_map(|(i, d)| d.fault.map(|f| (i, f)))
-                {
-                    self.phase = Phase::Aborted(Abort::new(now_s, Some(i), AbortReason::Fault(f)));
+                // Nothing takes off on bad telemetry (a fault, a stale or
+                // slow link, a wrong count).
+                if let Some((drone, reason)) = self.check(tel, now_s) {
+                    self.phase = Phase::Aborted(Abort::new(now_s, drone, reason));
                     return Action::Wait;
                 }
                 if let Some((i, distance_m)) = self.misplaced(tel) {

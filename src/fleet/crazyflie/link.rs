@@ -3,8 +3,9 @@
 //! every sample, so a slow reader would get ever older ones), one uplink
 //! task that sends the commands queued for it in order (a land is
 //! `notify_setpoint_stop` and the high-level land back to back, with nothing
-//! between them), the emergency-stop watchdog's keep-alive, and a monitor
-//! that notices when the link drops. Every await on the library is bounded
+//! between them), the emergency-stop watchdog's keep-alive, a latency probe
+//! (a sample's age is the time since it arrived plus half the round trip),
+//! and a monitor that notices when the link drops. Every await on the library is bounded
 //! by a timeout. Units are converted here and only here: crazyflie-lib's
 //! low-level yaw is in degrees, the high-level commander's in radians.
 
@@ -21,6 +22,10 @@ use tokio::time::{timeout, Instant};
 pub const CALL_TIMEOUT: Duration = Duration::from_millis(2000);
 /// Commands are queued, so sending one takes no time; this is generous.
 pub const SEND_TIMEOUT: Duration = Duration::from_millis(250);
+/// How often the round trip is measured (a link-service echo).
+pub const LATENCY_PROBE_PERIOD: Duration = Duration::from_millis(500);
+/// A round trip slower than this counts as this slow.
+pub const LATENCY_PROBE_TIMEOUT: Duration = Duration::from_millis(2000);
 /// The supervisor's emergency-stop watchdog fires after 1000 ms without a
 /// keep-alive; 4 Hz leaves three chances inside that window.
 pub const WATCHDOG_PERIOD: Duration = Duration::from_millis(250);
@@ -103,6 +108,9 @@ pub fn deg_for_crazyflie(rad: f64) -> f32 {
 /// The link's condition, shared by its tasks.
 #[derive(Debug, Default)]
 pub struct LinkState {
+    /// Half the last measured round trip (s): how long a sample travelled
+    /// before it arrived. A sample's age is this plus the time since it came.
+    pub latency_s: Option<f64>,
     /// When and why the link dropped.
     pub lost: Option<(Instant, String)>,
     /// We are disconnecting on purpose: a close is not a loss.
@@ -161,6 +169,36 @@ impl DroneLink {
                 }
             }));
         }
+        // The latency probe: a slow link delivers samples regularly but late,
+        // which the time since arrival cannot show.
+        {
+            let (cf, link) = (cf.clone(), link.clone());
+            tasks.push(tokio::spawn(async move {
+                let mut tick = tokio::time::interval(LATENCY_PROBE_PERIOD);
+                tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+                loop {
+                    tick.tick().await;
+                    // The link service's echo: a channel nothing else uses.
+                    // (Timed here on tokio's clock; the library's own figure
+                    // uses the wall clock.)
+                    let sent = Instant::now();
+                    let r = timeout(LATENCY_PROBE_TIMEOUT, cf.link_service.ping()).await;
+                    let half = match r {
+                        Ok(Ok(_)) => sent.elapsed().as_secs_f64() / 2.0,
+                        Ok(Err(crazyflie_lib::Error::Disconnected)) => return,
+                        // The library gives up on an echo after 1 s.
+                        Ok(Err(crazyflie_lib::Error::Timeout)) | Err(_) => {
+                            sent.elapsed().as_secs_f64() / 2.0
+                        }
+                        // A late echo of an earlier probe: measure again.
+                        Ok(Err(_)) => continue,
+                    };
+                    if let Ok(mut l) = link.lock() {
+                        l.latency_s = Some(half);
+                    }
+                }
+            }));
+        }
         let (cmd_tx, cmd_rx) = mpsc::unbounded_channel();
         let uplink = tokio::spawn(uplink(cf.clone(), cmd_rx, link.clone()));
         Ok(DroneLink {
@@ -214,6 +252,15 @@ impl DroneLink {
         self.link.lock().map(|l| l.lost.is_some()).unwrap_or(true)
     }
 
+    /// Half the last measured round trip (s), 0 until measured.
+    pub fn latency_s(&self) -> f64 {
+        self.link
+            .lock()
+            .ok()
+            .and_then(|l| l.latency_s)
+            .unwrap_or(0.0)
+    }
+
     pub fn lost(&self) -> Option<(Instant, String)> {
         self.link.lock().ok().and_then(|l| l.lost.clone())
     }
@@ -236,6 +283,10 @@ impl DroneLink {
         if let Some(u) = self.uplink.take() {
             let _ = timeout(Duration::from_secs(1), u).await;
         }
+        // The library's queue still holds the last commands (a stop after
+        // the landing); a disconnect drops them, so give them a round trip.
+        let drain = Duration::from_secs_f64(0.1 + 2.0 * self.latency_s().min(1.0));
+        tokio::time::sleep(drain).await;
         if let Some(w) = self.watchdog.take() {
             w.abort();
         }
@@ -266,7 +317,12 @@ impl Drop for DroneLink {
     }
 }
 
-async fn start_block(cf: &Crazyflie, vars: &[&str], period_ms: u64) -> Result<LogStream, String> {
+/// Create, fill and start a log block; every call bounded by [`CALL_TIMEOUT`].
+pub async fn start_block(
+    cf: &Crazyflie,
+    vars: &[&str],
+    period_ms: u64,
+) -> Result<LogStream, String> {
     let mut block = timeout(CALL_TIMEOUT, cf.log.create_block())
         .await
         .map_err(|_| "no answer creating a log block".to_string())?

@@ -198,7 +198,7 @@ impl CrazyflieFleet {
                     last_telemetry_age_s: d
                         .state
                         .borrow()
-                        .map(|s| now.saturating_duration_since(s.at).as_secs_f64()),
+                        .map(|s| now.saturating_duration_since(s.at).as_secs_f64() + d.latency_s()),
                 }
             })
             .collect()
@@ -304,7 +304,7 @@ impl Fleet for CrazyflieFleet {
                 Some(s) => (
                     Vector3::from(s.value.pos_m),
                     Vector3::from(s.value.vel_mps),
-                    now.saturating_duration_since(s.at).as_secs_f64(),
+                    now.saturating_duration_since(s.at).as_secs_f64() + d.latency_s(),
                 ),
                 None => (Vector3::zeros(), Vector3::zeros(), f64::INFINITY),
             };

@@ -5,8 +5,7 @@
 //! reset and settled (cflib's criterion: over 10 samples each position
 //! variance moves by less than 0.001). Every library call is bounded.
 
-use super::link::{bits, DroneLink, StatusSample, CALL_TIMEOUT};
-use crazyflie_lib::subsystems::log::LogPeriod;
+use super::link::{self, bits, DroneLink, StatusSample, CALL_TIMEOUT};
 use serde::Serialize;
 use std::time::Duration;
 use tokio::time::{timeout, Instant};
@@ -138,19 +137,29 @@ pub async fn check(d: &DroneLink, opts: &PreflightOptions) -> DronePreflight {
 /// The latest status sample, waiting up to `wait` for the first one.
 pub async fn first_status(d: &DroneLink, wait: Duration) -> Option<StatusSample> {
     let mut rx = d.status.clone();
-    let found = timeout(wait, rx.wait_for(|s| s.is_some())).await;
-    match found {
+    let found = match timeout(wait, rx.wait_for(|s| s.is_some())).await {
         Ok(Ok(s)) => s.map(|s| s.value),
         _ => None,
-    }
+    };
+    found
 }
 
-async fn read_bits(d: &DroneLink) -> Result<u16, String> {
-    match timeout(CALL_TIMEOUT, d.cf.supervisor.read_bitfield()).await {
-        Ok(Ok(b)) => Ok(b.raw),
-        Ok(Err(e)) => Err(e.to_string()),
-        Err(_) => Err("no answer".into()),
-    }
+/// The supervisor bits, from the status log block. (crazyflie-lib's
+/// `read_bitfield` caches its reply for 100 ms of wall-clock time, so a
+/// poll loop would read stale bits; the logged `supervisor.info` is fresh.)
+async fn read_bits(d: &DroneLink, newer_than: Option<Instant>) -> Result<u16, String> {
+    let mut rx = d.status.clone();
+    let fresh = |s: &Option<link::Stamped<StatusSample>>| {
+        s.is_some_and(|s| newer_than.is_none_or(|t| s.at > t))
+    };
+    let r = match timeout(CALL_TIMEOUT, rx.wait_for(fresh)).await {
+        Ok(Ok(s)) => s
+            .map(|s| s.value.supervisor)
+            .ok_or_else(|| "no reading".into()),
+        Ok(Err(_)) => Err("the link closed".into()),
+        Err(_) => Err("no supervisor.info reading within 2 s".into()),
+    };
+    r
 }
 
 async fn supervisor(d: &DroneLink, opts: &PreflightOptions, bits_out: &mut Option<u16>) -> Check {
@@ -159,7 +168,7 @@ async fn supervisor(d: &DroneLink, opts: &PreflightOptions, bits_out: &mut Optio
         ok: false,
         detail,
     };
-    let b = match read_bits(d).await {
+    let b = match read_bits(d, None).await {
         Ok(b) => b,
         Err(e) => return fail(format!("cannot read the supervisor state: {e}")),
     };
@@ -199,22 +208,25 @@ async fn supervisor(d: &DroneLink, opts: &PreflightOptions, bits_out: &mut Optio
             detail: "needs arming; it will be armed before take-off".into(),
         };
     }
+    let asked = Instant::now();
     match timeout(CALL_TIMEOUT, d.cf.supervisor.send_arming_request(true)).await {
         Ok(Ok(())) => {}
         _ => return fail("the arming request could not be sent".into()),
     }
-    let deadline = Instant::now() + Duration::from_secs_f64(ARM_TIMEOUT_S);
+    let deadline = asked + Duration::from_secs_f64(ARM_TIMEOUT_S);
+    let mut since = asked;
     while Instant::now() < deadline {
-        tokio::time::sleep(Duration::from_millis(150)).await;
-        if let Ok(b) = read_bits(d).await {
-            *bits_out = Some(b);
-            if b & bits::CAN_FLY != 0 {
-                return Check {
-                    name: "supervisor",
-                    ok: true,
-                    detail: "armed, can fly".into(),
-                };
-            }
+        let Ok(b) = read_bits(d, Some(since)).await else {
+            break;
+        };
+        since = Instant::now();
+        *bits_out = Some(b);
+        if b & bits::CAN_FLY != 0 {
+            return Check {
+                name: "supervisor",
+                ok: true,
+                detail: "armed, can fly".into(),
+            };
         }
     }
     fail(format!(
@@ -237,21 +249,9 @@ async fn estimator(d: &DroneLink, timeout_s: f64) -> Check {
         }
     }
     let vars = ["kalman.varPX", "kalman.varPY", "kalman.varPZ"];
-    let stream = async {
-        let mut block = d.cf.log.create_block().await.map_err(|e| e.to_string())?;
-        for v in vars {
-            block
-                .add_variable(v)
-                .await
-                .map_err(|e| format!("{v}: {e}"))?;
-        }
-        let period = LogPeriod::from_millis(VARIANCE_PERIOD_MS).map_err(|e| e.to_string())?;
-        block.start(period).await.map_err(|e| e.to_string())
-    };
-    let stream = match timeout(CALL_TIMEOUT * 2, stream).await {
-        Ok(Ok(s)) => s,
-        Ok(Err(e)) => return fail(format!("cannot log the estimator's variances: {e}")),
-        Err(_) => return fail("no answer logging the estimator's variances".into()),
+    let stream = match link::start_block(&d.cf, &vars, VARIANCE_PERIOD_MS).await {
+        Ok(s) => s,
+        Err(e) => return fail(format!("cannot log the estimator's variances: {e}")),
     };
     let mut window: Vec<[f64; 3]> = Vec::with_capacity(SETTLED_WINDOW + 1);
     let settle = async {
@@ -284,7 +284,12 @@ async fn estimator(d: &DroneLink, timeout_s: f64) -> Check {
     let settled = timeout(Duration::from_secs_f64(timeout_s.max(0.1)), settle)
         .await
         .unwrap_or(false);
-    let _ = timeout(CALL_TIMEOUT, stream.stop()).await;
+    // Stop the block before dropping it: crazyflie-lib ends every other log
+    // stream of the drone when a running one is dropped.
+    let stopped = timeout(CALL_TIMEOUT, stream.stop()).await;
+    if !matches!(stopped, Ok(Ok(_))) {
+        return fail("the estimator's log block could not be stopped".into());
+    }
     if settled {
         Check {
             name: "estimator",

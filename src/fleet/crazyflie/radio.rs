@@ -247,7 +247,11 @@ mod tests {
             let e = from_panic("cf1", "radio://0/80/2M/E7E7E7E701", m);
             assert!(e.to_string().starts_with("no Crazyradio found"), "{e}");
         }
-        let e = from_panic("cf1", "radio://0/80/2M/E7E7E7E701", "TOC packet format error");
+        let e = from_panic(
+            "cf1",
+            "radio://0/80/2M/E7E7E7E701",
+            "TOC packet format error",
+        );
         assert!(e.to_string().contains("cf1"), "{e}");
     }
 }
