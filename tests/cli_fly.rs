@@ -222,3 +222,29 @@ fn real_drones_fly_only_their_kinds_parameters() {
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("real drones fly only parameters"), "{e}");
 }
+
+#[test]
+fn a_silent_obstacle_feed_lands_the_swarm() {
+    // A feed that never says anything: 1 s after the start the obstacles
+    // could be anywhere, so the swarm lands (during its take-off here).
+    let dir = tempfile::tempdir().unwrap();
+    let feed = dir.path().join("feed.jsonl");
+    std::fs::write(&feed, "").unwrap();
+    let o = run(&[
+        "fly",
+        "--sim",
+        "--scene",
+        "assets/scenes/scenario-4-dynamic-soft.json",
+        "--obstacle-feed",
+        feed.to_str().unwrap(),
+        "--json",
+        "--no-plots",
+        "--out",
+        dir.path().join("f").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let why = v["aborted"].as_str().unwrap();
+    assert!(why.contains("the obstacle feed is"), "{why}");
+    assert_eq!(v["reached_goal"], false);
+}
