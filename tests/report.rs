@@ -35,6 +35,7 @@ fn sample(t_s: f64, pos_m: [f64; 3], vel_mps: [f64; 3]) -> Sample {
         vel_mps,
         setpoint_m: pos_m,
         deflection_m: 0.0,
+        slot_m: None,
     }
 }
 
@@ -289,7 +290,7 @@ fn csv_has_the_header_and_one_row_per_drone_per_tick() {
     assert_eq!(lines[0], CSV_HEADER);
     assert_eq!(
         CSV_HEADER,
-        "t_s,drone,role,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,sp_x_m,sp_y_m,sp_z_m,deflection_m"
+        "t_s,drone,role,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,sp_x_m,sp_y_m,sp_z_m,deflection_m,slot_x_m,slot_y_m"
     );
     assert_eq!(lines.len(), 1 + 3 * 50);
     assert!(lines[1].starts_with("0,0,leader,"));

@@ -312,6 +312,11 @@ impl Mission {
         &self.targets
     }
 
+    /// Each follower's slot relative to the leader (m), in follower order.
+    pub fn slot_offsets(&self) -> &[Vector2<f64>] {
+        self.controller.slot_offsets()
+    }
+
     /// Obstacle-link deflections of the last cruise tick, per drone.
     pub fn deflections_m(&self) -> &[f64] {
         &self.out.deflection_m

@@ -115,11 +115,25 @@ pub(crate) fn new_trajectory(n: usize, max_s: f64, dt_s: f64) -> Trajectory {
 pub(crate) fn record(traj: &mut Trajectory, mission: &Mission, tel: &[DroneTelemetry], t_s: f64) {
     let targets = mission.targets_m();
     let defl = mission.deflections_m();
+    let offsets = mission.slot_offsets();
     let cruising = matches!(
         mission.phase(),
         Phase::Cruise { .. } | Phase::Settle { .. } | Phase::Hold { .. }
     );
+    if cruising {
+        let from = traj.cruise_s.map_or(t_s, |c| c[0]);
+        traj.cruise_s = Some([from, t_s]);
+    }
+    let leader_xy = tel.first().map(|d| [d.pos_m.x, d.pos_m.y]);
     for (i, d) in tel.iter().enumerate().take(traj.drones()) {
+        let slot_m = match (
+            cruising,
+            i.checked_sub(1).and_then(|f| offsets.get(f)),
+            leader_xy,
+        ) {
+            (true, Some(o), Some(l)) => Some([l[0] + o.x, l[1] + o.y]),
+            _ => None,
+        };
         let sp = if cruising {
             targets.get(i).copied()
         } else {
@@ -138,6 +152,7 @@ pub(crate) fn record(traj: &mut Trajectory, mission: &Mission, tel: &[DroneTelem
                 } else {
                     0.0
                 },
+                slot_m,
             },
         );
     }

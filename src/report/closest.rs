@@ -163,6 +163,7 @@ mod tests {
             vel_mps: [0.0; 3],
             setpoint_m: p,
             deflection_m: 0.0,
+            slot_m: None,
         }
     }
 

@@ -54,6 +54,12 @@ pub struct Metrics {
     pub max_deflection_m: f64,
     /// Time of the last sample.
     pub duration_s: f64,
+    /// How well the followers held their slots in the cruise (None without
+    /// followers or cruise); see `report::formation`.
+    pub formation: Option<super::formation::FormationMetrics>,
+    /// After the leader's last turn or stop, the time until every follower
+    /// was within 0.1 m of its slot (None if never).
+    pub settle_time_s: Option<f64>,
 }
 
 /// Compute every metric. `goal_reached_at_s` is the mission's own verdict
@@ -101,6 +107,8 @@ pub fn metrics(scene: &Scene, traj: &Trajectory, goal_reached_at_s: Option<f64>)
         },
         max_deflection_m: defl_max,
         duration_s: traj.duration_s(),
+        formation: super::formation::formation(traj),
+        settle_time_s: super::formation::settle_time_s(traj),
     }
 }
 
@@ -118,6 +126,8 @@ pub fn metrics_json(m: &Metrics) -> serde_json::Value {
         },
         "max_speed_mps": { "leader": m.max_speed_leader_mps, "followers": m.max_speed_followers_mps },
         "mean_deflection_m": m.mean_deflection_m,
+        "formation": m.formation,
+        "settle_time_s": m.settle_time_s,
     })
 }
 

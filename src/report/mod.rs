@@ -12,7 +12,7 @@
 //!
 //! ```ignore
 //! let mut traj = Trajectory::new(roles);          // roles[0] = Role::Leader, …
-//! for tick in … { for d in 0..n { traj.push(d, Sample { t_s, pos_m, vel_mps, setpoint_m, deflection_m }); } }
+//! for tick in … { for d in 0..n { traj.push(d, Sample { t_s, pos_m, vel_mps, setpoint_m, deflection_m, slot_m }); } }
 //! write_csv(&out.join("trajectory.csv"), &traj)?;
 //! let m = metrics(&scene, &traj, goal_reached_at_s);   // or goal_arrival_s(&scene, &traj, 0.1)
 //! let fields = metrics_json(&m);                  // merge into the simulate JSON
@@ -27,10 +27,12 @@
 //! registered with plotters at first use, so no system font library is needed.
 
 mod closest;
+mod formation;
 mod metrics;
 mod plot;
 mod trajectory;
 
+pub use formation::{FormationMetrics, MANOEUVRE_MPS2, SETTLED_M};
 pub use metrics::{
     goal_arrival_s, metrics, metrics_json, Metrics, AIRBORNE_MIN_Z_M, DRONE_CONTACT_M,
 };

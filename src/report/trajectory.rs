@@ -38,6 +38,10 @@ pub struct Sample {
     /// How far the obstacle link displaced this drone's target (m); 0 when
     /// no obstacle link is active.
     pub deflection_m: f64,
+    /// Where a follower's formation slot was (horizontally, m): the leader's
+    /// measured position plus the slot's offset; None for the leader and
+    /// outside the cruise.
+    pub slot_m: Option<[f64; 2]>,
 }
 
 /// Samples of a whole swarm: `samples[drone][tick]`.
@@ -47,13 +51,21 @@ pub struct Trajectory {
     pub roles: Vec<Role>,
     /// `samples[drone]` in time order.
     pub samples: Vec<Vec<Sample>>,
+    /// The cruise: from the end of the take-off to the start of the landing
+    /// (mission time, s); None when the swarm never cruised. The end is the
+    /// last sample's time while the swarm is still cruising.
+    pub cruise_s: Option<[f64; 2]>,
 }
 
 impl Trajectory {
     /// An empty log for drones with these roles.
     pub fn new(roles: Vec<Role>) -> Self {
         let samples = vec![Vec::new(); roles.len()];
-        Trajectory { roles, samples }
+        Trajectory {
+            roles,
+            samples,
+            cruise_s: None,
+        }
     }
 
     /// An empty log with room for `ticks` samples per drone.
@@ -61,7 +73,11 @@ impl Trajectory {
         let samples = (0..roles.len())
             .map(|_| Vec::with_capacity(ticks))
             .collect();
-        Trajectory { roles, samples }
+        Trajectory {
+            roles,
+            samples,
+            cruise_s: None,
+        }
     }
 
     /// Append a sample for `drone`.
@@ -99,8 +115,9 @@ impl Trajectory {
 }
 
 /// The CSV header line (without the newline).
-pub const CSV_HEADER: &str =
-    "t_s,drone,role,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,sp_x_m,sp_y_m,sp_z_m,deflection_m";
+/// `slot_x_m,slot_y_m` are empty where there is no slot (the leader; outside
+/// the cruise).
+pub const CSV_HEADER: &str = "t_s,drone,role,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,sp_x_m,sp_y_m,sp_z_m,deflection_m,slot_x_m,slot_y_m";
 
 /// Write the log as CSV: [`CSV_HEADER`], then one row per drone per tick,
 /// tick-major (all drones at tick 0, then tick 1, …). Numbers are written in
@@ -122,7 +139,7 @@ fn write_rows(w: &mut impl Write, traj: &Trajectory) -> std::io::Result<()> {
         for (d, samples) in traj.samples.iter().enumerate() {
             let Some(s) = samples.get(k) else { continue };
             let (p, v, sp) = (s.pos_m, s.vel_mps, s.setpoint_m);
-            writeln!(
+            write!(
                 w,
                 "{},{d},{},{},{},{},{},{},{},{},{},{},{}",
                 s.t_s,
@@ -138,6 +155,10 @@ fn write_rows(w: &mut impl Write, traj: &Trajectory) -> std::io::Result<()> {
                 sp[2],
                 s.deflection_m
             )?;
+            match s.slot_m {
+                Some([x, y]) => writeln!(w, ",{x},{y}")?,
+                None => writeln!(w, ",,")?,
+            }
         }
     }
     Ok(())
@@ -154,6 +175,7 @@ mod tests {
             vel_mps: [0.25, 0.0, 0.0],
             setpoint_m: [x + 0.1, 0.5, 1.0],
             deflection_m: 0.0,
+            slot_m: None,
         }
     }
 
