@@ -5,7 +5,7 @@
 //! Counting, before/after the gate and spacing follow spec/scene.md. Pure.
 
 use crate::params::{ObstacleKind, SceneKind};
-use crate::scene::{v2, Scene};
+use crate::scene::{v2, Obstacle, Scene};
 use serde::{Deserialize, Serialize};
 
 /// How the obstacles on one side of the gate are spaced.
@@ -79,6 +79,47 @@ pub fn features(scene: &Scene) -> Features {
         spacing_after: spacing(&after),
         moving: scene.obstacles.iter().any(|o| o.path.is_some()),
         moving_goal: scene.goal_path.is_some(),
+    }
+}
+
+/// What was seen of a scene when it was described: its features and its
+/// obstacles (the `observed` object of spec/cli.md, features flattened). Built
+/// from a scene's ground truth or from what perception saw; the same value
+/// whichever command asks.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Observed {
+    #[serde(flatten)]
+    pub features: Features,
+    pub obstacles: Vec<ObservedObstacle>,
+}
+
+/// One obstacle as seen: its kind, label and position in arena metres.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObservedObstacle {
+    pub kind: ObstacleKind,
+    pub label: String,
+    pub pos: [f64; 2],
+}
+
+impl Observed {
+    /// The features (already computed) and these obstacles.
+    pub fn new(features: Features, obstacles: &[Obstacle]) -> Observed {
+        Observed {
+            features,
+            obstacles: obstacles
+                .iter()
+                .map(|o| ObservedObstacle {
+                    kind: o.kind,
+                    label: o.label.clone(),
+                    pos: o.pos,
+                })
+                .collect(),
+        }
+    }
+
+    /// A scene's ground truth at t = 0.
+    pub fn of_scene(scene: &Scene) -> Observed {
+        Observed::new(features(scene), &scene.obstacles)
     }
 }
 

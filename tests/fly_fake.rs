@@ -14,7 +14,6 @@ mod support;
 
 use crazyflie_lib::Crazyflie;
 use impedancegpt::commands::fly::{fly_connected, FlightEnd, RadioPlan};
-use impedancegpt::commands::simulate::Chosen;
 use impedancegpt::control::ControlConfig;
 use impedancegpt::fleet::crazyflie::preflight::PreflightOptions;
 use impedancegpt::fleet::crazyflie::radio::RadioError;
@@ -23,9 +22,10 @@ use impedancegpt::fleet::crazyflie::uri::{from_uris, DroneSpec};
 use impedancegpt::fleet::crazyflie::{ConnectOptions, Connector, CrazyflieFleet};
 use impedancegpt::mission::{Mission, MissionConfig};
 use impedancegpt::params::EXAMPLE_HARD;
+use impedancegpt::rag::report::{Given, RetrievalReport};
 use impedancegpt::scene::Scene;
 use impedancegpt::setpoint::OnboardIntegral;
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::sync::Arc;
 use support::fake_cf::{FakeConfig, FakeCrazyflie, Received};
 use tokio::time::{sleep, Duration};
@@ -41,11 +41,12 @@ fn scene() -> Scene {
     Scene::from_json_str(SCENE, "fake-room").unwrap()
 }
 
-fn chosen() -> Chosen {
-    Chosen {
+fn chosen() -> RetrievalReport {
+    Given::File {
+        file: "test".into(),
         params: EXAMPLE_HARD,
-        retrieval: json!({ "source": "test" }),
     }
+    .into()
 }
 
 struct Rig {
@@ -112,7 +113,12 @@ async fn connect(r: &Rig) -> Result<CrazyflieFleet, RadioError> {
     CrazyflieFleet::connect(&r.specs, connector(&r.fakes, None), &opts).await
 }
 
-fn plan<'a>(r: &Rig, scene: &'a Scene, chosen: &'a Chosen, dry_run: bool) -> RadioPlan<'a> {
+fn plan<'a>(
+    r: &Rig,
+    scene: &'a Scene,
+    chosen: &'a RetrievalReport,
+    dry_run: bool,
+) -> RadioPlan<'a> {
     RadioPlan {
         scene,
         chosen,

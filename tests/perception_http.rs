@@ -128,9 +128,12 @@ async fn every_format_and_the_requests_are_right() {
         p.warnings
     );
     assert!(p.scene.validate().is_ok());
-    let observed = impedancegpt::perception::observed_json(&p);
-    assert_eq!(observed["kind"], "mixed");
-    assert_eq!(observed["obstacles"].as_array().unwrap().len(), 3);
+    let observed = impedancegpt::perception::observed(&p);
+    assert_eq!(observed.features, p.features);
+    assert_eq!(observed.obstacles.len(), 3);
+    let v = serde_json::to_value(&observed).unwrap();
+    assert_eq!(v["kind"], "mixed");
+    assert_eq!(v["obstacles"].as_array().unwrap().len(), 3);
 
     let reqs = chat_requests(&server).await;
     assert_eq!(reqs.len(), 3, "one request per class");

@@ -4,13 +4,9 @@
 //! every N-th job so several machines can split a sweep.
 
 use crate::cli::GlobalArgs;
-use crate::commands::common::{load_retriever, Retriever};
+use crate::commands::common::{load_retriever, Query, Retriever, Seen, DEFAULT_TOP_K};
 use crate::commands::describe::PerceptionFlags;
-use crate::commands::retrieve::observed_json;
-use crate::commands::simulate::{
-    choose_params_with, flight_json, write_outputs, Chosen, Guardrail,
-};
-use crate::describe;
+use crate::commands::simulate::{choose_params_with, flight_json, write_outputs, Guardrail};
 use crate::error;
 use crate::flight::{self, FlightConfig};
 use crate::perception;
@@ -236,31 +232,23 @@ fn run_job(
             ..
         } => {
             let r = retriever.ok_or_else(|| anyhow::anyhow!("no retriever loaded"))?;
-            let (query, observed) = match (text, scene, image) {
-                (Some(t), None, None) => (t, None),
-                (None, Some(s), None) => {
-                    let scene = Scene::load(&resolve(base, &s))?;
-                    let f = describe::features(&scene);
-                    (describe::description(&f), Some(observed_json(&scene, &f)))
-                }
+            let query = match (text, scene, image) {
+                (Some(t), None, None) => Query::text(t),
+                (None, Some(s), None) => Query::of_scene(&Scene::load(&resolve(base, &s))?),
                 (None, None, Some(img)) => {
                     let (Some(start), Some(goal)) = (start, goal) else {
                         anyhow::bail!("an image job needs `start` and `goal` ([x, y] in metres)");
                     };
                     let opts = vlm.options(resolve(base, &img), start, goal)?;
                     let p = perception::perceive(&opts).map_err(|e| e.into_cli())?;
-                    (p.description.clone(), Some(perception::observed_json(&p)))
+                    Query::of_perception(&p)
                 }
                 _ => {
                     anyhow::bail!("a retrieve job needs exactly one of `text`, `scene` or `image`")
                 }
             };
-            let res = r.query(&query, top_k.unwrap_or(3))?;
-            let mut out = r.json(&query, &res);
-            if let (Some(o), Some(m)) = (observed, out.as_object_mut()) {
-                m.insert("observed".into(), o);
-            }
-            Ok(out)
+            let res = r.retrieve(query, top_k.unwrap_or(DEFAULT_TOP_K))?;
+            Ok(json!(res))
         }
         Job::Simulate {
             id,
@@ -284,16 +272,16 @@ fn run_job(
             } else {
                 params
             };
-            let Chosen { params, retrieval } = choose_params_with(
+            let retrieval = choose_params_with(
                 &params_spec,
-                &scene,
+                Seen::Scene(&scene),
                 global,
                 retriever,
                 Guardrail::SimulationOnly,
             )?;
             let f = flight::fly(
                 &scene,
-                params,
+                retrieval.params(),
                 &FlightConfig {
                     seed,
                     ..Default::default()

@@ -1,16 +1,20 @@
 //! What several commands share: loading the embedder, the database and its
-//! index with the right exit classes, and the JSON/human renderings of a
-//! retrieval (spec/cli.md). Printing lives in the commands; these build values.
+//! index with the right exit classes, the one retrieval path every command
+//! calls (query → embed → nearest → [`Retrieved`]), and the human rendering
+//! of a retrieval. Printing lives in the commands; these build values.
 
 use crate::cli::GlobalArgs;
+use crate::describe::{self, Observed};
 use crate::error;
+use crate::perception::{self, Perception};
 use crate::rag::db::{self, Database};
 use crate::rag::embed::Embedder;
 use crate::rag::index;
 use crate::rag::model;
+use crate::rag::report::Retrieved;
 use crate::rag::retrieve::{self, Index, Retrieval};
+use crate::scene::Scene;
 use anyhow::Context;
-use serde_json::{json, Value};
 use std::path::PathBuf;
 
 /// Everything retrieval needs, loaded and validated once.
@@ -73,9 +77,95 @@ pub fn load_retriever(global: &GlobalArgs) -> anyhow::Result<Retriever> {
     })
 }
 
+/// How many nearest scenarios a retrieval lists unless told otherwise.
+pub const DEFAULT_TOP_K: usize = 3;
+
+/// What is embedded, and what was seen to write it (none for a typed text).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Query {
+    pub description: String,
+    pub observed: Option<Observed>,
+}
+
+impl Query {
+    /// A text typed by the user: embedded as it is.
+    pub fn text(text: impl Into<String>) -> Query {
+        Query {
+            description: text.into(),
+            observed: None,
+        }
+    }
+
+    /// A scene's ground truth: its canonical description and what it holds.
+    pub fn of_scene(scene: &Scene) -> Query {
+        let observed = Observed::of_scene(scene);
+        Query {
+            description: describe::description(&observed.features),
+            observed: Some(observed),
+        }
+    }
+
+    /// What perception saw: its description and its obstacles.
+    pub fn of_perception(p: &Perception) -> Query {
+        Query {
+            description: p.description.clone(),
+            observed: Some(perception::observed(p)),
+        }
+    }
+}
+
+/// The scene a mission flies, and how it is known: from a scene's ground
+/// truth, or perceived in an image (then retrieval reports what was seen).
+#[derive(Debug, Clone, Copy)]
+pub enum Seen<'a> {
+    Scene(&'a Scene),
+    Perceived(&'a Perception),
+}
+
+impl<'a> Seen<'a> {
+    pub fn scene(self) -> &'a Scene {
+        match self {
+            Seen::Scene(s) => s,
+            Seen::Perceived(p) => &p.scene,
+        }
+    }
+}
+
 impl Retriever {
-    /// Embed a description and retrieve; the query must not be empty.
-    pub fn query(&self, description: &str, top_k: usize) -> anyhow::Result<Retrieval> {
+    /// The one retrieval path: embed the query's description, find the
+    /// nearest scenarios, and report them with what was seen. The
+    /// description must not be empty.
+    pub fn retrieve(&self, query: Query, top_k: usize) -> anyhow::Result<Retrieved> {
+        let r = self.nearest(&query.description, top_k)?;
+        Ok(Retrieved::new(
+            &self.db,
+            query.description,
+            query.observed,
+            &r,
+        ))
+    }
+
+    /// Describe a scene from its ground truth and retrieve (what `simulate`,
+    /// `demo`, `batch` and `fly --scene` do with `--params auto`).
+    pub fn for_scene(&self, scene: &Scene) -> anyhow::Result<Retrieved> {
+        self.retrieve(Query::of_scene(scene), DEFAULT_TOP_K)
+    }
+
+    /// Retrieve for what perception saw (`fly --image` with `--params auto`).
+    pub fn for_perception(&self, p: &Perception) -> anyhow::Result<Retrieved> {
+        self.retrieve(Query::of_perception(p), DEFAULT_TOP_K)
+    }
+
+    /// Either of the above.
+    pub fn for_seen(&self, seen: Seen) -> anyhow::Result<Retrieved> {
+        match seen {
+            Seen::Scene(s) => self.for_scene(s),
+            Seen::Perceived(p) => self.for_perception(p),
+        }
+    }
+
+    /// Embed a description and search; the description must not be empty.
+    fn nearest(&self, description: &str, top_k: usize) -> anyhow::Result<Retrieval> {
         if description.trim().is_empty() {
             return Err(error::input(anyhow::anyhow!("the query text is empty")));
         }
@@ -86,45 +176,31 @@ impl Retriever {
             .context("embedding the query")?;
         retrieve::retrieve(&self.db, &self.index, &e.vector, top_k).map_err(error::input)
     }
+}
 
-    /// The retrieval JSON of spec/cli.md (`observed` added by the caller).
-    pub fn json(&self, description: &str, r: &Retrieval) -> Value {
-        let s = &self.db.scenarios[r.scenario];
-        json!({
-            "description": description,
-            "scenario": { "id": s.id, "description": s.description, "features": s.features },
-            "distance": r.distance,
-            "params": r.params,
-            "matches": r.matches.iter().map(|m| json!({
-                "id": self.db.scenarios[m.index].id, "distance": m.distance
-            })).collect::<Vec<_>>(),
-        })
-    }
-
-    /// A few lines for a person.
-    pub fn human(&self, description: &str, r: &Retrieval) -> String {
-        let s = &self.db.scenarios[r.scenario];
-        let p = &r.params;
-        let others: Vec<String> = r
-            .matches
-            .iter()
-            .map(|m| format!("{} ({:.4})", self.db.scenarios[m.index].id, m.distance))
-            .collect();
-        format!(
-            "query:      {description}\n\
-             nearest:    {} (squared L2 distance {:.4})\n            {}\n\
-             params:     mass {:.2} kg, stiffness {:.2} N/m, damping {:.2} N·s/m, \
-             force {:.2} N, separation {:.2} m\n\
-             matches:    {}\n",
-            s.id,
-            r.distance,
-            s.description,
-            p.mass,
-            p.stiffness,
-            p.damping,
-            p.force,
-            p.separation,
-            others.join(", ")
-        )
-    }
+/// A few lines for a person.
+pub fn human(r: &Retrieved) -> String {
+    let p = &r.params;
+    let others: Vec<String> = r
+        .matches
+        .iter()
+        .map(|m| format!("{} ({:.4})", m.id, m.distance))
+        .collect();
+    format!(
+        "query:      {}\n\
+         nearest:    {} (squared L2 distance {:.4})\n            {}\n\
+         params:     mass {:.2} kg, stiffness {:.2} N/m, damping {:.2} N·s/m, \
+         force {:.2} N, separation {:.2} m\n\
+         matches:    {}\n",
+        r.description,
+        r.scenario.id,
+        r.distance,
+        r.scenario.description,
+        p.mass,
+        p.stiffness,
+        p.damping,
+        p.force,
+        p.separation,
+        others.join(", ")
+    )
 }

@@ -4,11 +4,10 @@
 
 use crate::cli::GlobalArgs;
 use crate::commands::common::load_retriever;
-use crate::commands::retrieve::observed_json;
 use crate::commands::simulate::{flight_json, write_outputs};
-use crate::describe;
 use crate::error;
 use crate::flight::{self, FlightConfig};
+use crate::rag::report::RetrievalReport;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use serde_json::json;
@@ -57,34 +56,28 @@ pub fn run(args: DemoArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             .collect::<Result<_, _>>()?
     };
     let retriever = load_retriever(global)?;
-    let mut rows = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     for scene in &scenes {
-        let features = describe::features(scene);
-        let text = describe::description(&features);
-        let r = retriever.query(&text, 3)?;
-        let mut v = retriever.json(&text, &r);
-        if let Some(m) = v.as_object_mut() {
-            m.insert("observed".into(), observed_json(scene, &features));
-        }
+        let retrieved = retriever.for_scene(scene)?;
         if !global.quiet && !global.json {
             eprintln!(
                 "{}: retrieved {} (distance {:.4})",
-                scene.name, retriever.db.scenarios[r.scenario].id, r.distance
+                scene.name, retrieved.scenario.id, retrieved.distance
             );
         }
-        rows.push((scene, r.params, v));
+        rows.push((scene, retrieved.into()));
     }
     if !global.quiet && !global.json {
         eprintln!("flying {} missions in the simulator…", rows.len());
     }
     let flights: Vec<_> = rows
         .par_iter()
-        .map(|(scene, params, _)| flight::fly(scene, *params, &FlightConfig::default()))
+        .map(|(scene, r)| flight::fly(scene, r.params(), &FlightConfig::default()))
         .collect::<Result<_, _>>()
         .map_err(error::input)?;
     let mut results = Vec::new();
     let mut all_ok = true;
-    for ((scene, _, retrieval), f) in rows.iter().zip(&flights) {
+    for ((scene, retrieval), f) in rows.iter().zip(&flights) {
         let outputs = write_outputs(&args.out.join(&scene.name), scene, f, false)?;
         all_ok &= f.succeeded();
         results.push(flight_json(scene, retrieval, f, &outputs));
@@ -101,7 +94,8 @@ pub fn run(args: DemoArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     Ok(if all_ok { 0 } else { 1 })
 }
 
-type Row<'a> = (&'a Scene, crate::params::ImpedanceParams, serde_json::Value);
+/// A scene and the parameters retrieved for it.
+type Row<'a> = (&'a Scene, RetrievalReport);
 
 fn table(rows: &[Row], flights: &[flight::Flight]) -> String {
     let mut s = String::new();
@@ -121,12 +115,13 @@ fn table(rows: &[Row], flights: &[flight::Flight]) -> String {
         "result"
     ));
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.2}"));
-    for ((scene, p, r), f) in rows.iter().zip(flights) {
+    for ((scene, r), f) in rows.iter().zip(flights) {
         let m = &f.metrics;
+        let p = r.params();
         s.push_str(&format!(
             "{:<25} {:<18} {:>5.2} {:>5.2} {:>6.2} {:>7.2} {:>7.2} {:>7} {:>7} {:>6} {:>5}  {}\n",
             scene.name,
-            r["scenario"]["id"].as_str().unwrap_or("?"),
+            r.scenario().map_or("?", |s| s.id.as_str()),
             p.stiffness,
             p.mass,
             p.separation,
@@ -145,4 +140,25 @@ fn table(rows: &[Row], flights: &[flight::Flight]) -> String {
          an obstacle's surface (gate posts count as hard).\n",
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::commands::simulate::tests::{retrieved, short_flight};
+
+    /// Each row of the results table names the retrieved scenario.
+    #[test]
+    fn the_table_shows_the_retrieved_scenario_id() {
+        let (scene, f) = short_flight();
+        let rows: Vec<Row> = vec![(&scene, retrieved(&scene, "hard-b1-a0"))];
+        let t = table(&rows, std::slice::from_ref(&f));
+        let row = t
+            .lines()
+            .find(|l| l.starts_with("short-room"))
+            .unwrap_or_else(|| panic!("no row for the scene: {t}"));
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        assert_eq!(cells[1], "hard-b1-a0", "{row}");
+        assert_eq!(cells[2], "8.50", "stiffness: {row}");
+    }
 }

@@ -183,7 +183,7 @@ pub fn describe_json(p: &Perception, written: Option<&PathBuf>) -> serde_json::V
         "gate": p.gate,
         "features": p.features,
         "description": p.description,
-        "observed": perception::observed_json(p),
+        "observed": perception::observed(p),
         "warnings": p.warnings,
         "scene_file": written.map(|w| w.display().to_string()),
     })

@@ -11,11 +11,10 @@
 //! pre-flight failure.
 
 use crate::cli::GlobalArgs;
+use crate::commands::common::Seen;
 use crate::commands::describe::{parse_xy, PerceptionFlags};
 use crate::commands::fly_feed;
-use crate::commands::simulate::{
-    choose_params_with, flight_json, write_outputs, Chosen, Guardrail,
-};
+use crate::commands::simulate::{choose_params_with, flight_json, write_outputs, Guardrail};
 use crate::error;
 use crate::fleet::crazyflie::preflight::{Check, DronePreflight, PreflightOptions};
 use crate::fleet::crazyflie::radio::{self, QuietPanics, RadioError};
@@ -27,6 +26,7 @@ use crate::flight::{self, Flight};
 use crate::mission::realtime::Interrupts;
 use crate::mission::{self, Mission, MissionConfig, Pace, Phase};
 use crate::perception;
+use crate::rag::report::RetrievalReport;
 use crate::report;
 use crate::scene::Scene;
 use crate::sim::{Physics, SimConfig};
@@ -238,7 +238,7 @@ fn scene_and_params(
     a: &FlyArgs,
     global: &GlobalArgs,
     specs: Option<&[DroneSpec]>,
-) -> anyhow::Result<(Scene, Chosen)> {
+) -> anyhow::Result<(Scene, RetrievalReport)> {
     let guardrail = if a.sim {
         Guardrail::SimulationOnly
     } else {
@@ -251,7 +251,7 @@ fn scene_and_params(
     } else {
         None
     };
-    let (scene, observed) = match (&a.scene, &a.image, a.start, a.goal) {
+    let (scene, perceived) = match (&a.scene, &a.image, a.start, a.goal) {
         (Some(path), _, _, _) => (Scene::load(path).map_err(error::input)?, None),
         (None, Some(img), Some(start), Some(goal)) => {
             let mut flags = a.perception.clone();
@@ -265,8 +265,7 @@ fn scene_and_params(
                     eprintln!("warning: {w}");
                 }
             }
-            let observed = perception::observed_json(&p);
-            (p.scene, Some(observed))
+            (p.scene.clone(), Some(p))
         }
         _ => {
             return Err(error::input(anyhow::anyhow!(
@@ -280,11 +279,12 @@ fn scene_and_params(
             crate::scene::MAX_REAL_FOLLOWERS
         )));
     }
-    let mut chosen = choose_params_with(&a.params, &scene, global, retriever.as_ref(), guardrail)?;
-    // Perceived: the retrieval's `observed` is what the camera saw.
-    if let (Some(o), Some(map)) = (observed, chosen.retrieval.as_object_mut()) {
-        map.insert("observed".into(), o);
-    }
+    // Perceived: the retrieval reports what the camera saw.
+    let seen = match &perceived {
+        Some(p) => Seen::Perceived(p),
+        None => Seen::Scene(&scene),
+    };
+    let chosen = choose_params_with(&a.params, seen, global, retriever.as_ref(), guardrail)?;
     Ok((scene, chosen))
 }
 
@@ -332,14 +332,14 @@ fn progress(quiet: bool) -> impl FnMut(&Phase, f64) + Send {
 
 fn mission_for(
     scene: &Scene,
-    chosen: &Chosen,
+    chosen: &RetrievalReport,
     cfg: MissionConfig,
     fleet_onboard: crate::setpoint::OnboardIntegral,
     feed: Option<Box<dyn crate::mission::obstacles::ObstacleSource>>,
 ) -> anyhow::Result<Mission> {
     let m = Mission::new(
         scene,
-        chosen.params,
+        chosen.params(),
         cfg,
         crate::control::ControlConfig::default(),
         fleet_onboard,
@@ -355,7 +355,7 @@ async fn fly_sim(
     a: &FlyArgs,
     global: &GlobalArgs,
     scene: &Scene,
-    chosen: &Chosen,
+    chosen: &RetrievalReport,
     cfg: MissionConfig,
     specs: Option<Vec<DroneSpec>>,
 ) -> anyhow::Result<u8> {
@@ -440,7 +440,7 @@ async fn fly_radio(
     a: &FlyArgs,
     global: &GlobalArgs,
     scene: &Scene,
-    chosen: &Chosen,
+    chosen: &RetrievalReport,
     cfg: MissionConfig,
     specs: Vec<DroneSpec>,
 ) -> anyhow::Result<u8> {
@@ -525,7 +525,7 @@ pub fn radio_error(e: RadioError) -> anyhow::Error {
 /// Everything a flight of connected drones needs besides the drones.
 pub struct RadioPlan<'a> {
     pub scene: &'a Scene,
-    pub chosen: &'a Chosen,
+    pub chosen: &'a RetrievalReport,
     pub cfg: MissionConfig,
     pub preflight: PreflightOptions,
     /// Run the checks, print them, fly nothing.
@@ -722,12 +722,12 @@ fn position_check(m: &Mission, tel: &[DroneTelemetry], i: usize) -> Check {
 /// The pre-flight checks as JSON and as text.
 fn dry_run_text(
     scene: &Scene,
-    chosen: &Chosen,
+    chosen: &RetrievalReport,
     checks: &[DronePreflight],
 ) -> (serde_json::Value, String) {
     let ok = checks.iter().all(DronePreflight::ok);
     let report = json!({ "dry_run": true, "ok": ok, "scene": scene.name,
-                         "params": chosen.params, "drones": checks });
+                         "params": chosen.params(), "drones": checks });
     let mut s = String::new();
     for c in checks {
         s.push_str(&format!(
@@ -745,7 +745,7 @@ fn dry_run_text(
             ));
         }
     }
-    let p = &chosen.params;
+    let p = chosen.params();
     s.push_str(&format!(
         "scene {} with {} follower(s); params m {:.2} kg, k {:.2} N/m, d {:.2} N·s/m, F {:.2} N, c {:.2} m\n",
         scene.name, scene.swarm.followers, p.mass, p.stiffness, p.damping, p.force, p.separation
@@ -763,7 +763,7 @@ fn dry_run_text(
 #[allow(clippy::too_many_arguments)]
 fn finish(
     scene: &Scene,
-    chosen: &Chosen,
+    chosen: &RetrievalReport,
     f: &Flight,
     m: &Mission,
     reports: &[DroneReport],
@@ -773,7 +773,7 @@ fn finish(
     no_plots: bool,
 ) -> anyhow::Result<(serde_json::Value, String)> {
     let outputs = write_outputs(dir, scene, f, no_plots)?;
-    let mut v = flight_json(scene, &chosen.retrieval, f, &outputs);
+    let mut v = flight_json(scene, chosen, f, &outputs);
     let report_path = dir.join("report.json");
     if let Some(map) = v.as_object_mut() {
         map.insert("mode".into(), json!(mode));
@@ -796,14 +796,14 @@ fn finish(
 
 fn human(
     scene: &Scene,
-    c: &Chosen,
+    c: &RetrievalReport,
     f: &Flight,
     reports: &[DroneReport],
     out: &crate::commands::simulate::Outputs,
     dir: &std::path::Path,
 ) -> String {
     let m = &f.metrics;
-    let p = &c.params;
+    let p = c.params();
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.2} m"));
     let mut s = format!(
         "scene:        {} ({} followers)\n\

@@ -2,14 +2,12 @@
 //! lines of a file), embed, find the nearest scenario, print its parameters.
 
 use crate::cli::GlobalArgs;
-use crate::commands::common::load_retriever;
+use crate::commands::common::{human, load_retriever, Query, DEFAULT_TOP_K};
 use crate::commands::describe::{parse_xy, PerceptionFlags};
-use crate::describe;
 use crate::error;
 use crate::perception;
 use crate::scene::Scene;
 use clap::ArgGroup;
-use serde_json::json;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -38,28 +36,27 @@ pub struct RetrieveArgs {
     #[command(flatten)]
     pub perception: PerceptionFlags,
     /// How many nearest scenarios to list.
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    #[arg(long, default_value_t = DEFAULT_TOP_K as u64, value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub top_k: u64,
 }
 
 pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     let top_k = args.top_k as usize;
     // Validate cheap inputs before loading the model.
-    let mut observed = None;
     let mut preloaded = None;
-    let queries: Vec<String> = if let Some(t) = &args.text {
+    let queries: Vec<Query> = if let Some(t) = &args.text {
         if t.trim().is_empty() {
             return Err(error::input(anyhow::anyhow!("--text: the query is empty")));
         }
-        vec![t.clone()]
+        vec![Query::text(t.clone())]
     } else if let Some(f) = &args.text_file {
         let content = std::fs::read_to_string(f)
             .map_err(|e| error::input(anyhow::anyhow!("{}: cannot read: {e}", f.display())))?;
-        let lines: Vec<String> = content
+        let lines: Vec<Query> = content
             .lines()
             .map(str::trim)
             .filter(|l| !l.is_empty())
-            .map(String::from)
+            .map(Query::text)
             .collect();
         if lines.is_empty() {
             return Err(error::input(anyhow::anyhow!(
@@ -70,9 +67,7 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         lines
     } else if let Some(s) = &args.scene {
         let scene = Scene::load(s).map_err(error::input)?;
-        let features = describe::features(&scene);
-        observed = Some(observed_json(&scene, &features));
-        vec![describe::description(&features)]
+        vec![Query::of_scene(&scene)]
     } else if let (Some(img), Some(start), Some(goal)) = (&args.image, args.start, args.goal) {
         // Load the model first: a missing model should not cost a VLM round trip.
         preloaded = Some(load_retriever(global)?);
@@ -83,8 +78,7 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
                 eprintln!("warning: {w}");
             }
         }
-        observed = Some(perception::observed_json(&p));
-        vec![p.description.clone()]
+        vec![Query::of_perception(&p)]
     } else {
         return Err(error::input(anyhow::anyhow!(
             "give one of --text, --text-file, --scene or --image with --start and --goal"
@@ -94,33 +88,13 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         Some(r) => r,
         None => load_retriever(global)?,
     };
-    for q in &queries {
-        let r = retriever.query(q, top_k)?;
+    for q in queries {
+        let r = retriever.retrieve(q, top_k)?;
         if global.json {
-            let mut v = retriever.json(q, &r);
-            if let (Some(o), Some(map)) = (&observed, v.as_object_mut()) {
-                map.insert("observed".into(), o.clone());
-            }
-            println!("{}", serde_json::to_string(&v)?);
+            println!("{}", serde_json::to_string(&r)?);
         } else {
-            print!("{}", retriever.human(q, &r));
+            print!("{}", human(&r));
         }
     }
     Ok(0)
-}
-
-/// The `observed` object of spec/cli.md for a scene's ground truth.
-pub fn observed_json(scene: &Scene, f: &describe::Features) -> serde_json::Value {
-    let mut v = serde_json::to_value(f).unwrap_or_default();
-    if let Some(map) = v.as_object_mut() {
-        map.insert(
-            "obstacles".into(),
-            scene
-                .obstacles
-                .iter()
-                .map(|o| json!({ "kind": o.kind, "label": o.label, "pos": o.pos }))
-                .collect(),
-        );
-    }
-    v
 }

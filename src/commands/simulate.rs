@@ -4,12 +4,12 @@
 //! the goal is not reached or anything collided.
 
 use crate::cli::GlobalArgs;
-use crate::commands::common::{db_path, load_retriever};
-use crate::describe;
+use crate::commands::common::{db_path, load_retriever, Retriever, Seen};
 use crate::error;
 use crate::flight::{self, FlightConfig};
 use crate::params::ImpedanceParams;
 use crate::rag::db::Database;
+use crate::rag::report::{Given, RetrievalReport};
 use crate::report;
 use crate::scene::Scene;
 use crate::sim::Physics;
@@ -51,16 +51,20 @@ pub enum PhysicsArg {
     Dyn,
 }
 
-/// Parameters and where they came from (the `retrieval` part of the JSON).
-pub struct Chosen {
-    pub params: ImpedanceParams,
-    pub retrieval: Value,
-}
-
 /// Resolve `--params` for `scene` (in simulation: the other kind's safe
 /// box is allowed, with a warning).
-pub fn choose_params(spec: &str, scene: &Scene, global: &GlobalArgs) -> anyhow::Result<Chosen> {
-    choose_params_with(spec, scene, global, None, Guardrail::SimulationOnly)
+pub fn choose_params(
+    spec: &str,
+    scene: &Scene,
+    global: &GlobalArgs,
+) -> anyhow::Result<RetrievalReport> {
+    choose_params_with(
+        spec,
+        Seen::Scene(scene),
+        global,
+        None,
+        Guardrail::SimulationOnly,
+    )
 }
 
 /// How strictly given parameters must fit the scene's kind.
@@ -72,41 +76,26 @@ pub enum Guardrail {
     SimulationOnly,
 }
 
-/// As [`choose_params`], reusing a loaded retriever for `auto`.
+/// As [`choose_params`], for a scene however it is known (`auto` retrieves
+/// for what was seen), reusing a loaded retriever for `auto`.
 pub fn choose_params_with(
     spec: &str,
-    scene: &Scene,
+    seen: Seen,
     global: &GlobalArgs,
-    loaded: Option<&crate::commands::common::Retriever>,
+    loaded: Option<&Retriever>,
     guardrail: Guardrail,
-) -> anyhow::Result<Chosen> {
-    let range_kind = scene
+) -> anyhow::Result<RetrievalReport> {
+    let range_kind = seen
+        .scene()
         .kind()
         .map(|k| k.range_kind())
         .unwrap_or(crate::params::ObstacleKind::Soft);
     if spec == "auto" {
-        let owned;
-        let retriever = match loaded {
-            Some(r) => r,
-            None => {
-                owned = load_retriever(global)?;
-                &owned
-            }
+        let retrieved = match loaded {
+            Some(r) => r.for_seen(seen)?,
+            None => load_retriever(global)?.for_seen(seen)?,
         };
-        let features = describe::features(scene);
-        let text = describe::description(&features);
-        let r = retriever.query(&text, 3)?;
-        let mut v = retriever.json(&text, &r);
-        if let Some(map) = v.as_object_mut() {
-            map.insert(
-                "observed".into(),
-                crate::commands::retrieve::observed_json(scene, &features),
-            );
-        }
-        return Ok(Chosen {
-            params: r.params,
-            retrieval: v,
-        });
+        return Ok(retrieved.into());
     }
     let path = Path::new(spec);
     if path.is_file() {
@@ -115,10 +104,11 @@ pub fn choose_params_with(
         let params: ImpedanceParams = serde_json::from_str(&text)
             .map_err(|e| error::input(anyhow::anyhow!("{spec}: not a parameter file: {e}")))?;
         check_for_scene(&params, range_kind, spec, guardrail)?;
-        return Ok(Chosen {
+        return Ok(Given::File {
+            file: spec.to_string(),
             params,
-            retrieval: json!({ "source": "file", "file": spec, "params": params }),
-        });
+        }
+        .into());
     }
     let db_file = db_path(global)?;
     let db = Database::load(&db_file).map_err(error::input)?;
@@ -134,11 +124,7 @@ pub fn choose_params_with(
         &format!("scenario {spec}"),
         guardrail,
     )?;
-    Ok(Chosen {
-        params: s.params,
-        retrieval: json!({ "source": "id", "scenario": { "id": s.id, "description": s.description,
-                            "features": s.features }, "params": s.params }),
-    })
+    Ok(Given::scenario(s).into())
 }
 
 /// The guardrail for given parameters: inside the safe range of the scene's
@@ -236,11 +222,16 @@ pub fn write_outputs(
 }
 
 /// The simulate JSON of spec/cli.md.
-pub fn flight_json(scene: &Scene, retrieval: &Value, f: &flight::Flight, out: &Outputs) -> Value {
+pub fn flight_json(
+    scene: &Scene,
+    retrieval: &RetrievalReport,
+    f: &flight::Flight,
+    out: &Outputs,
+) -> Value {
     let mut v = report::metrics_json(&f.metrics);
     if let Some(map) = v.as_object_mut() {
         map.insert("scene".into(), json!(scene.name));
-        map.insert("retrieval".into(), retrieval.clone());
+        map.insert("retrieval".into(), json!(retrieval));
         map.insert("failure".into(), json!(f.failure));
         map.insert(
             "outputs".into(),
@@ -278,14 +269,14 @@ pub fn run(args: SimulateArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         PhysicsArg::Pyb => Physics::Pyb,
         PhysicsArg::Dyn => Physics::Dyn,
     };
-    let f = flight::fly(&scene, chosen.params, &cfg).map_err(error::input)?;
+    let f = flight::fly(&scene, chosen.params(), &cfg).map_err(error::input)?;
     let dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
     let outputs = write_outputs(&dir, &scene, &f, args.no_plots)?;
     if global.json {
-        println!("{}", flight_json(&scene, &chosen.retrieval, &f, &outputs));
+        println!("{}", flight_json(&scene, &chosen, &f, &outputs));
     } else {
         print!("{}", human(&scene, &chosen, &f, &outputs));
     }
@@ -296,12 +287,12 @@ fn opt_m(v: Option<f64>) -> String {
     v.map_or("—".into(), |x| format!("{x:.2} m"))
 }
 
-fn human(scene: &Scene, c: &Chosen, f: &flight::Flight, out: &Outputs) -> String {
+fn human(scene: &Scene, c: &RetrievalReport, f: &flight::Flight, out: &Outputs) -> String {
     let m = &f.metrics;
-    let p = &c.params;
-    let source = c.retrieval["scenario"]["id"]
-        .as_str()
-        .map(|id| format!("scenario {id}"))
+    let p = c.params();
+    let source = c
+        .scenario()
+        .map(|s| format!("scenario {}", s.id))
         .unwrap_or_else(|| "file".into());
     let mut s = format!(
         "scene:        {} ({} followers)\n\
@@ -339,4 +330,100 @@ fn human(scene: &Scene, c: &Chosen, f: &flight::Flight, out: &Outputs) -> String
         ));
     }
     s
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::describe::{self, Observed};
+    use crate::params::EXAMPLE_HARD;
+    use crate::rag::report::{MatchRef, Retrieved, ScenarioRef};
+
+    /// A short flight: a 2.6 m room crossing past one stand, two followers.
+    pub(crate) fn short_flight() -> (Scene, flight::Flight) {
+        let scene = Scene::from_json_str(
+            r#"{ "version": 1, "name": "short-room",
+              "arena": { "min": [-2.0, -1.5], "max": [2.0, 1.5], "ceiling": 2.5 },
+              "start": [-1.3, 0.0], "goal": [1.3, 0.0], "swarm": { "followers": 2 },
+              "obstacles": [ { "kind": "hard", "label": "stand", "pos": [0.0, 1.0], "radius": 0.15 } ] }"#,
+            "short-room",
+        )
+        .unwrap();
+        let f = flight::fly(&scene, EXAMPLE_HARD, &FlightConfig::default()).unwrap();
+        (scene, f)
+    }
+
+    /// What `auto` reports for `scene`, as if `id` were its nearest scenario.
+    pub(crate) fn retrieved(scene: &Scene, id: &str) -> RetrievalReport {
+        let observed = Observed::of_scene(scene);
+        Retrieved {
+            description: describe::description(&observed.features),
+            scenario: ScenarioRef {
+                id: id.into(),
+                description: describe::description(&observed.features),
+                features: observed.features,
+            },
+            observed: Some(observed),
+            distance: 0.0,
+            params: EXAMPLE_HARD,
+            matches: vec![MatchRef {
+                id: id.into(),
+                distance: 0.0,
+            }],
+        }
+        .into()
+    }
+
+    fn outputs() -> Outputs {
+        Outputs {
+            trajectory: PathBuf::from("out/t/trajectory.csv"),
+            plot: None,
+            plot_png: None,
+            speed_plot: None,
+            speed_plot_png: None,
+        }
+    }
+
+    /// The human output names where the parameters came from: the retrieved
+    /// or named scenario's id, or `file`.
+    #[test]
+    fn human_output_names_the_scenario() {
+        let (scene, f) = short_flight();
+        let auto = retrieved(&scene, "hard-b1-a0");
+        let text = human(&scene, &auto, &f, &outputs());
+        assert!(
+            text.contains("params:       scenario hard-b1-a0: m 1.20 kg, k 8.50 N/m"),
+            "{text}"
+        );
+        let by_id: RetrievalReport = Given::Id {
+            scenario: auto.scenario().unwrap().clone(),
+            params: EXAMPLE_HARD,
+        }
+        .into();
+        let text = human(&scene, &by_id, &f, &outputs());
+        assert!(
+            text.contains("params:       scenario hard-b1-a0: m"),
+            "{text}"
+        );
+        let file: RetrievalReport = Given::File {
+            file: "p.json".into(),
+            params: EXAMPLE_HARD,
+        }
+        .into();
+        let text = human(&scene, &file, &f, &outputs());
+        assert!(text.contains("params:       file: m 1.20 kg"), "{text}");
+    }
+
+    /// `simulate --json`: `scene` and `retrieval` first, and the retrieval
+    /// object is the report's own JSON.
+    #[test]
+    fn flight_json_carries_the_report() {
+        let (scene, f) = short_flight();
+        let auto = retrieved(&scene, "hard-b1-a0");
+        let v = flight_json(&scene, &auto, &f, &outputs());
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(&keys[..2], ["scene", "retrieval"]);
+        assert_eq!(v["retrieval"], serde_json::to_value(&auto).unwrap());
+        assert_eq!(v["retrieval"]["scenario"]["id"], "hard-b1-a0");
+    }
 }

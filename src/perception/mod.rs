@@ -339,16 +339,8 @@ pub async fn perceive_async(opts: &PerceiveOptions) -> Result<Perception, Percep
     assemble(&model, image.geometry, &camera, &setup, answers)
 }
 
-/// The `observed` object of spec/cli.md: the features and the obstacles.
-pub fn observed_json(p: &Perception) -> serde_json::Value {
-    let mut v = serde_json::to_value(p.features).unwrap_or_default();
-    if let Some(map) = v.as_object_mut() {
-        let obstacles = p
-            .obstacles
-            .iter()
-            .map(|o| serde_json::json!({ "kind": o.kind, "label": o.label, "pos": o.pos }))
-            .collect();
-        map.insert("obstacles".into(), obstacles);
-    }
-    v
+/// What perception saw, as the `observed` part of a retrieval (spec/cli.md):
+/// its features and obstacles.
+pub fn observed(p: &Perception) -> crate::describe::Observed {
+    crate::describe::Observed::new(p.features, &p.obstacles)
 }

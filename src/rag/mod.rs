@@ -1,11 +1,12 @@
 //! Retrieval-augmented generation half of the pipeline: the MiniLM embedder
 //! (`model` finds and verifies its files, `embed` runs it in candle), the
-//! scenario database (`db`) and the nearest-neighbour search with guardrails
-//! (`retrieve`).
+//! scenario database (`db`), the nearest-neighbour search with guardrails
+//! (`retrieve`) and the typed result every command reports (`report`).
 
 pub mod catalog;
 pub mod db;
 pub mod embed;
 pub mod index;
 pub mod model;
+pub mod report;
 pub mod retrieve;
