@@ -220,8 +220,11 @@ fn json_has_the_simulate_fields() {
     assert_eq!(j["max_speed_mps"]["leader"], 1.0);
     assert_eq!(j["max_speed_mps"]["followers"], 0.0);
     assert_eq!(j["mean_deflection_m"], 0.0);
+    // A lone leader: no formation to report.
+    assert!(j["formation"].is_null());
+    assert!(j["settle_time_s"].is_null());
     let keys: Vec<&String> = j.as_object().unwrap().keys().collect();
-    assert_eq!(keys.len(), 6, "{keys:?}");
+    assert_eq!(keys.len(), 8, "{keys:?}");
 }
 
 #[test]
@@ -295,7 +298,7 @@ fn csv_has_the_header_and_one_row_per_drone_per_tick() {
     assert_eq!(lines.len(), 1 + 3 * 50);
     assert!(lines[1].starts_with("0,0,leader,"));
     assert!(lines[2].starts_with("0,1,follower,"));
-    assert!(lines.iter().all(|l| l.split(',').count() == 13));
+    assert!(lines.iter().all(|l| l.split(',').count() == 15));
     let err = write_csv(&dir.path().join("missing/dir/t.csv"), &t).unwrap_err();
     assert!(err.to_string().contains("missing"), "{err}");
 }

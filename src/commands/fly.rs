@@ -794,6 +794,7 @@ fn finish(
     Ok((v, text))
 }
 
+/// `simulate`'s text plus each drone's battery and link, and the report.
 fn human(
     scene: &Scene,
     c: &RetrievalReport,
@@ -802,31 +803,7 @@ fn human(
     out: &crate::commands::simulate::Outputs,
     dir: &std::path::Path,
 ) -> String {
-    let m = &f.metrics;
-    let p = c.params();
-    let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.2} m"));
-    let mut s = format!(
-        "scene:        {} ({} followers)\n\
-         params:       m {:.2} kg, k {:.2} N/m, d {:.2} N·s/m, F {:.2} N, c {:.2} m\n\
-         result:       {}\n\
-         time to goal: {}\n\
-         clearance:    hard {}, soft {}, drones {}\n\
-         peak speed:   leader {:.2} m/s, followers {:.2} m/s\n",
-        scene.name,
-        scene.swarm.followers,
-        p.mass,
-        p.stiffness,
-        p.damping,
-        p.force,
-        p.separation,
-        f.failure.as_deref().unwrap_or("goal reached and landed"),
-        m.time_to_goal_s.map_or("—".into(), |t| format!("{t:.1} s")),
-        opt(m.min_clearance_hard_m),
-        opt(m.min_clearance_soft_m),
-        opt(m.min_drone_distance_m),
-        m.max_speed_leader_mps,
-        m.max_speed_followers_mps,
-    );
+    let mut s = crate::commands::simulate::human(scene, c, f, out);
     for r in reports {
         let v = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.2} V"));
         s.push_str(&format!(
@@ -841,8 +818,7 @@ fn human(
         ));
     }
     s.push_str(&format!(
-        "trajectory:   {}\nreport:       {}\n",
-        out.trajectory.display(),
+        "report:       {}\n",
         dir.join("report.json").display()
     ));
     s

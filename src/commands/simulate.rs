@@ -287,7 +287,13 @@ fn opt_m(v: Option<f64>) -> String {
     v.map_or("—".into(), |x| format!("{x:.2} m"))
 }
 
-fn human(scene: &Scene, c: &RetrievalReport, f: &flight::Flight, out: &Outputs) -> String {
+/// The result for a person (`simulate`, and the start of `fly`'s).
+pub(crate) fn human(
+    scene: &Scene,
+    c: &RetrievalReport,
+    f: &flight::Flight,
+    out: &Outputs,
+) -> String {
     let m = &f.metrics;
     let p = c.params();
     let source = c
@@ -303,6 +309,7 @@ fn human(scene: &Scene, c: &RetrievalReport, f: &flight::Flight, out: &Outputs) 
          clearance:    hard {}, soft {}, drones {}\n\
          peak speed:   leader {:.2} m/s, followers {:.2} m/s\n\
          deflection:   mean {:.3} m\n\
+         formation:    {}\n\
          trajectory:   {}\n",
         scene.name,
         scene.swarm.followers,
@@ -320,6 +327,13 @@ fn human(scene: &Scene, c: &RetrievalReport, f: &flight::Flight, out: &Outputs) 
         m.max_speed_leader_mps,
         m.max_speed_followers_mps,
         m.mean_deflection_m,
+        m.formation.map_or("—".into(), |fm| format!(
+            "slot error rms {:.2} m, max {:.2} m, at landing {:.2} m; settled in {}",
+            fm.rms_error_m,
+            fm.max_error_m,
+            fm.final_error_m,
+            m.settle_time_s.map_or("—".into(), |t| format!("{t:.1} s"))
+        )),
         out.trajectory.display(),
     );
     if let (Some(a), Some(b)) = (&out.plot_png, &out.speed_plot_png) {
