@@ -2,8 +2,8 @@
 //! parameters retrieved by a VLM-RAG pipeline (ImpedanceGPT, IROS 2025).
 //!
 //! The library holds the logic; `main.rs` is glue. Pure core: `params`,
-//! `scene` (after parsing), `describe`, `rag::retrieve`, `control`, `sim`,
-//! `mission`. I/O at the edges: `perception` (HTTP), `rag::embed` (model
+//! `scene` (after parsing), `describe`, `rag::retrieve`, `geometry`, `control`,
+//! `sim`, `mission`. I/O at the edges: `perception` (HTTP), `rag::embed` (model
 //! files), `fleet` (radio), `report` (files), `commands` (the CLI).
 
 pub mod cli;
@@ -13,6 +13,7 @@ pub mod describe;
 pub mod error;
 pub mod fleet;
 pub mod flight;
+pub mod geometry;
 pub mod mission;
 pub mod params;
 pub mod perception;

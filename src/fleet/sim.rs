@@ -2,14 +2,16 @@
 //! onboard commander and PID (`crate::sim`) in a scene, with contacts checked
 //! at every physics step. A drone that touches an obstacle or another drone
 //! is stopped (motors off, as a real one would fall) and reported unhealthy;
-//! each contact is counted once per pair, when it begins.
+//! contacts are counted as events by the crate's one contact rule
+//! ([`ContactEvents`]: once per pair, when it begins, airborne drones only),
+//! the same count the flight report makes from the trajectory.
 
 use super::{DroneFault, DroneReport, DroneTelemetry, Fleet, FleetError};
+use crate::geometry::{ContactEvents, Pair};
 use crate::scene::Scene;
 use crate::setpoint::{HighLevel, OnboardIntegral, Setpoint};
 use crate::sim::{Contact, SimConfig, SimError, SimSwarm, World};
 use nalgebra::Vector3;
-use std::collections::HashSet;
 
 pub struct SimFleet {
     scene: Scene,
@@ -20,10 +22,7 @@ pub struct SimFleet {
     crashed: Vec<bool>,
     positions: Vec<Vector3<f64>>,
     contacts: Vec<Contact>,
-    /// Pairs in contact at the last check, to count each contact once.
-    touching: HashSet<(usize, usize, u8)>,
-    touching_now: HashSet<(usize, usize, u8)>,
-    collisions: u32,
+    events: ContactEvents,
     first_collision: Option<String>,
 }
 
@@ -44,16 +43,14 @@ impl SimFleet {
             crashed: vec![false; starts_m.len()],
             positions: Vec::with_capacity(starts_m.len()),
             contacts: Vec::new(),
-            touching: HashSet::new(),
-            touching_now: HashSet::new(),
-            collisions: 0,
+            events: ContactEvents::new(),
             first_collision: None,
         }
     }
 
     /// Contact events so far (drone–obstacle, drone–gate-post, drone–drone).
     pub fn collisions(&self) -> u32 {
-        self.collisions
+        self.events.events()
     }
 
     /// A description of the first contact, if any.
@@ -88,46 +85,32 @@ impl SimFleet {
 
     fn check_contacts(&mut self, t_s: f64) {
         self.swarm.positions_into(&mut self.positions);
-        // Drones still on the ground (before take-off, after landing) touch nothing.
         self.world
             .query(&self.scene, t_s, &self.positions, &mut self.contacts);
-        self.touching_now.clear();
-        for c in &self.contacts {
-            let (key, drones, what) = match *c {
-                Contact::Obstacle {
-                    drone, obstacle, ..
-                } => (
-                    (drone, obstacle, 0u8),
-                    [Some(drone), None],
-                    format!("drone {drone} hit obstacle {obstacle}"),
-                ),
-                Contact::GatePost { drone, post, .. } => (
-                    (drone, post, 1u8),
-                    [Some(drone), None],
-                    format!("drone {drone} hit gate post {post}"),
-                ),
-                Contact::Drones { a, b, .. } => (
-                    (a, b, 2u8),
-                    [Some(a), Some(b)],
-                    format!("drones {a} and {b} touched"),
-                ),
-            };
-            let airborne = drones.iter().flatten().any(|&d| self.positions[d].z > 0.05);
-            if !airborne {
-                continue;
-            }
-            self.touching_now.insert(key);
-            if !self.touching.contains(&key) {
-                self.collisions += 1;
-                if self.first_collision.is_none() {
-                    self.first_collision = Some(format!("{what} at t = {t_s:.2} s"));
+        // Drones on the ground (before take-off, after landing) touch nothing.
+        let positions = &self.positions;
+        let (crashed, first) = (&mut self.crashed, &mut self.first_collision);
+        self.events.check(
+            self.contacts.iter().map(Contact::pair),
+            |d| positions[d].z,
+            |pair| {
+                if first.is_none() {
+                    let what = match pair {
+                        Pair::Obstacle { drone, obstacle } => {
+                            format!("drone {drone} hit obstacle {obstacle}")
+                        }
+                        Pair::GatePost { drone, post } => {
+                            format!("drone {drone} hit gate post {post}")
+                        }
+                        Pair::Drones { a, b } => format!("drones {a} and {b} touched"),
+                    };
+                    *first = Some(format!("{what} at t = {t_s:.2} s"));
                 }
-                for d in drones.into_iter().flatten() {
-                    self.crashed[d] = true;
+                for d in pair.drones_involved() {
+                    crashed[d] = true;
                 }
-            }
-        }
-        std::mem::swap(&mut self.touching, &mut self.touching_now);
+            },
+        );
         for (d, crashed) in self.crashed.iter().enumerate() {
             if *crashed {
                 let _ = self.swarm.drones[d].send_setpoint(Setpoint::Stop, t_s);

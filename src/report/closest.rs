@@ -1,153 +1,96 @@
 //! Drone–drone proximity over a flight: the smallest centre distance and the
-//! contact events (centres closer than [`DRONE_CONTACT_M`]), tick by tick,
-//! without measuring all N² pairs. Pure; used by `metrics`.
+//! contact events (the crate's one contact rule, [`crate::geometry::contact`]),
+//! tick by tick, without measuring all N² pairs. Pure; used by `metrics`.
 //!
 //! Each tick only pairs closer than a window w = max(smallest distance so
-//! far, contact distance) matter. Drones are binned in strips of width w
-//! along the axis of widest spread and sorted by the second-widest axis
-//! inside a strip; a drone is then measured only against drones in its own
-//! and the next strip that are within w along that second axis. Swarms in
-//! lines, sheets or blocks all stay near N log N per tick. Until a first
-//! distance is known (w is infinite) a one-axis sort-and-sweep is used.
+//! far, contact distance) matter: the airborne drones go into the crate's
+//! one spatial index ([`Grid`], in 3-D) with cells of w, and only pairs
+//! within w are measured, so a tick costs O(N) at bounded density whatever
+//! the swarm's shape (lines, sheets, blocks, columns). Until a first
+//! distance is known the window starts at the contact distance and doubles
+//! until a pair is found (a few rounds, each O(N)).
 
-use super::metrics::{airborne, DRONE_CONTACT_M};
+use super::metrics::airborne;
 use super::trajectory::Trajectory;
-use std::collections::HashSet;
+use crate::geometry::contact::{drones_touch, ContactEvents, Pair, DRONE_CONTACT_M};
+use crate::geometry::Grid;
+use nalgebra::Vector3;
 
-type Point = ([f64; 3], u32);
-
-/// The running minimum and this tick's contacts.
-struct Closest {
-    best_m: f64,
-    best2: f64,
-    contacts: HashSet<(u32, u32)>,
+/// The window for a smallest distance so far of `best_m` (infinite: none
+/// yet): a hair wider, so rounding never drops a pair at it, and never
+/// below the contact distance, which is also where the first search starts.
+fn window_m(best_m: f64) -> f64 {
+    let w = if best_m.is_finite() {
+        best_m.max(DRONE_CONTACT_M)
+    } else {
+        DRONE_CONTACT_M
+    };
+    w * (1.0 + 1e-9)
 }
 
-impl Closest {
-    fn window_m(&self) -> f64 {
-        // A hair wider than the minimum, so rounding never drops a pair at it.
-        self.best_m.max(DRONE_CONTACT_M) * (1.0 + 1e-9)
-    }
+/// Ticks gathered per read of the log: each drone's samples are read a
+/// block at a time (consecutive in memory) instead of one sample per drone
+/// per tick, which is what the pass spends most of its time on otherwise.
+const TICKS_PER_READ: usize = 16;
 
-    /// Measure one pair; `w` prunes on the axes not yet compared.
-    fn consider(&mut self, (p, i): Point, (q, j): Point, w: f64) {
-        let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
-        if dx.abs() >= w || dy.abs() >= w || dz.abs() >= w {
-            return;
-        }
-        let d2 = dx * dx + dy * dy + dz * dz;
-        if d2 < self.best2 {
-            self.best2 = d2;
-            self.best_m = d2.sqrt();
-        }
-        if d2 < DRONE_CONTACT_M * DRONE_CONTACT_M {
-            self.contacts.insert((i.min(j), i.max(j)));
-        }
-    }
+/// The airborne drones of one tick: positions and drone indices.
+#[derive(Default)]
+struct Tick {
+    pos_m: Vec<Vector3<f64>>,
+    drone: Vec<usize>,
 }
 
 /// Contact events (pairs entering contact) and the smallest 3-D distance
 /// between two airborne drones at the same tick (None if never two).
 pub(super) fn drone_pass(traj: &Trajectory) -> (u32, Option<f64>) {
-    let mut c = Closest {
-        best_m: f64::INFINITY,
-        best2: f64::INFINITY,
-        contacts: HashSet::new(),
-    };
-    let mut prev: HashSet<(u32, u32)> = HashSet::new();
-    let mut events = 0_u32;
-    let mut pts: Vec<Point> = Vec::with_capacity(traj.drones());
-    let mut keyed: Vec<(i64, Point)> = Vec::with_capacity(traj.drones());
-    for k in 0..traj.ticks() {
-        pts.clear();
+    let mut best_m = f64::INFINITY;
+    let mut events = ContactEvents::new();
+    let mut grid = Grid::<3>::new();
+    let mut block: Vec<Tick> = (0..TICKS_PER_READ).map(|_| Tick::default()).collect();
+    let mut touching = Vec::new();
+    let ticks = traj.ticks();
+    for k0 in (0..ticks).step_by(TICKS_PER_READ) {
+        let k1 = (k0 + TICKS_PER_READ).min(ticks);
+        for t in &mut block {
+            t.pos_m.clear();
+            t.drone.clear();
+        }
         for (d, samples) in traj.samples.iter().enumerate() {
-            if let Some(s) = samples.get(k) {
+            let read = samples.get(k0..k1.min(samples.len())).unwrap_or(&[]);
+            for (t, s) in block.iter_mut().zip(read) {
                 let p = s.pos_m;
                 if airborne(p) && p.iter().all(|v| v.is_finite()) {
-                    pts.push((p, d as u32));
+                    t.pos_m.push(Vector3::from(p));
+                    t.drone.push(d);
                 }
             }
         }
-        c.contacts.clear();
-        if pts.len() >= 2 {
-            if c.best_m.is_finite() {
-                strips(&pts, &mut keyed, &mut c);
-            } else {
-                sweep(&mut pts, &mut c);
-            }
-        }
-        let fresh = c.contacts.iter().filter(|p| !prev.contains(p)).count();
-        events = events.saturating_add(u32::try_from(fresh).unwrap_or(u32::MAX));
-        std::mem::swap(&mut prev, &mut c.contacts);
-    }
-    (events, c.best_m.is_finite().then_some(c.best_m))
-}
-
-/// Axes ordered by the spread of the points along them, widest first.
-fn axes_by_spread(pts: &[Point]) -> [usize; 3] {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for (p, _) in pts {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let mut axes = [0, 1, 2];
-    axes.sort_by(|&a, &b| (hi[b] - lo[b]).total_cmp(&(hi[a] - lo[a])));
-    axes
-}
-
-/// One-axis sort-and-sweep with a shrinking window (first tick only).
-fn sweep(pts: &mut [Point], c: &mut Closest) {
-    let a = axes_by_spread(pts)[0];
-    pts.sort_unstable_by(|p, q| p.0[a].total_cmp(&q.0[a]));
-    for i in 0..pts.len() {
-        for j in i + 1..pts.len() {
-            let w = c.window_m();
-            if pts[j].0[a] - pts[i].0[a] >= w {
-                break;
-            }
-            c.consider(pts[i], pts[j], w);
-        }
-    }
-}
-
-/// Strips of width w along the widest axis, sorted along the second.
-fn strips(pts: &[Point], keyed: &mut Vec<(i64, Point)>, c: &mut Closest) {
-    let w = c.window_m();
-    let [a, b, _] = axes_by_spread(pts);
-    let lo = pts.iter().map(|p| p.0[a]).fold(f64::INFINITY, f64::min);
-    keyed.clear();
-    // Positions are finite and w > 0; `as` saturates on absurd ratios.
-    keyed.extend(pts.iter().map(|p| (((p.0[a] - lo) / w).floor() as i64, *p)));
-    keyed.sort_unstable_by(|p, q| p.0.cmp(&q.0).then(p.1 .0[b].total_cmp(&q.1 .0[b])));
-    let mut start = 0;
-    while start < keyed.len() {
-        let strip = keyed[start].0;
-        let end = start + keyed[start..].partition_point(|p| p.0 == strip);
-        let next_end = end + keyed[end..].partition_point(|p| p.0 == strip + 1);
-        let mut from = end;
-        for i in start..end {
-            let pi = keyed[i].1;
-            for &(_, pj) in &keyed[i + 1..end] {
-                if pj.0[b] - pi.0[b] >= w {
-                    break;
+        for (k, t) in (k0..k1).zip(&block) {
+            let (pts, ids) = (&t.pos_m, &t.drone);
+            if pts.len() >= 2 {
+                let mut w = window_m(best_m);
+                loop {
+                    grid.rebuild(pts, w);
+                    grid.for_each_pair_within(pts, w, |a, b, d| {
+                        best_m = best_m.min(d);
+                        if drones_touch(d) {
+                            touching.push(Pair::drones(ids[a], ids[b]));
+                        }
+                    });
+                    // With a known minimum one round finds every pair that
+                    // matters; before that, widen until some pair is found
+                    // (every contact is within the first round's window).
+                    if best_m.is_finite() || !w.is_finite() {
+                        break;
+                    }
+                    w *= 2.0;
                 }
-                c.consider(pi, pj, w);
             }
-            while from < next_end && keyed[from].1 .0[b] <= pi.0[b] - w {
-                from += 1;
-            }
-            for &(_, pj) in &keyed[from..next_end] {
-                if pj.0[b] - pi.0[b] >= w {
-                    break;
-                }
-                c.consider(pi, pj, w);
-            }
+            let z_m = |d: usize| traj.samples[d].get(k).map_or(f64::NAN, |s| s.pos_m[2]);
+            events.check(touching.drain(..), z_m, |_| {});
         }
-        start = end;
     }
+    (events.drone_events(), best_m.is_finite().then_some(best_m))
 }
 
 #[cfg(test)]
@@ -155,6 +98,7 @@ mod tests {
     use super::*;
     use crate::report::{Role, Sample};
     use proptest::prelude::*;
+    use std::collections::HashSet;
 
     fn at(t_s: f64, p: [f64; 3]) -> Sample {
         Sample {
@@ -234,7 +178,7 @@ mod tests {
             jitter in prop::collection::vec((-0.1..0.1_f64, -0.1..0.1_f64), 64 * 3),
             spacing in 0.08..0.5_f64,
         ) {
-            // An 8 x 8 sheet over three ticks: many drones share a strip.
+            // An 8 x 8 sheet over three ticks: many drones share a cell.
             let mut traj = Trajectory::new(vec![Role::Follower; 64]);
             for (n, (jx, jy)) in jitter.iter().enumerate() {
                 let (k, d) = (n / 64, n % 64);
@@ -258,5 +202,22 @@ mod tests {
         let (ev, best) = drone_pass(&traj);
         assert_eq!(ev, 0);
         assert!((best.unwrap() - 0.17).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_column_of_drones_and_a_contact_in_it() {
+        // Stacked in z (one cell in x and y): the 3-D grid still measures
+        // neighbours only, and the contact at tick 1 is one event.
+        let mut traj = Trajectory::new(vec![Role::Follower; 40]);
+        for k in 0..3 {
+            for d in 0..40 {
+                let z = 0.5 + d as f64 * 0.2 - if d == 9 && k == 1 { 0.16 } else { 0.0 };
+                traj.push(d, at(k as f64, [1.0, -0.5, z]));
+            }
+        }
+        let (ev, best) = drone_pass(&traj);
+        assert_eq!(ev, 1);
+        assert!((best.unwrap() - 0.04).abs() < 1e-9);
+        agree(&traj).unwrap();
     }
 }

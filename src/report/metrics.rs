@@ -16,18 +16,20 @@
 //!   clearance ≥ 0 to clearance < 0, or a drone–drone pair going from centres
 //!   ≥ [`DRONE_CONTACT_M`] apart to closer. A contact lasting many samples is
 //!   one collision for that pair; leaving and touching again is a second one.
+//!   The rule and the counting are the simulator's own
+//!   ([`crate::geometry::contact`]), applied here to the recorded ticks.
 //! - Speeds are the norm of the recorded velocity, raw (never smoothed or
 //!   clipped), over every sample; non-finite samples are skipped.
 
 use super::trajectory::{Role, Trajectory};
+use crate::geometry::contact::{cylinder_clearance_m, touches_cylinder, ContactEvents, Pair};
 use crate::params::ObstacleKind;
 use crate::scene::Scene;
 use nalgebra::Vector2;
 
-/// Below this height (m) a drone is on the ground and not counted.
-pub const AIRBORNE_MIN_Z_M: f64 = 0.05;
-/// Two drones whose centres are closer than this (m) have collided.
-pub const DRONE_CONTACT_M: f64 = 0.1;
+/// The contact rule's constants, defined (with their reasons) in
+/// [`crate::geometry::contact`].
+pub use crate::geometry::contact::{AIRBORNE_MIN_Z_M, DRONE_CONTACT_M};
 
 /// What a flight achieved and how close it came to things.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -134,7 +136,7 @@ pub fn goal_arrival_s(scene: &Scene, traj: &Trajectory, tolerance_m: f64) -> Opt
 }
 
 pub(super) fn airborne(p: [f64; 3]) -> bool {
-    p[2] > AIRBORNE_MIN_Z_M
+    crate::geometry::contact::airborne(p[2])
 }
 
 /// The scene's obstacles plus gate posts, as (hard?, radius, path index).
@@ -144,6 +146,8 @@ struct Obstacles {
     /// `Some(i)`: scene obstacle i (may move); `None`: a static post at `fixed`.
     source: Vec<Option<usize>>,
     fixed: Vec<Vector2<f64>>,
+    /// Index of the first gate post (they follow the scene's obstacles).
+    first_post: usize,
 }
 
 impl Obstacles {
@@ -153,6 +157,7 @@ impl Obstacles {
             radius_m: Vec::new(),
             source: Vec::new(),
             fixed: Vec::new(),
+            first_post: scene.obstacles.len(),
         };
         for (i, ob) in scene.obstacles.iter().enumerate() {
             o.hard.push(ob.kind == ObstacleKind::Hard);
@@ -173,6 +178,17 @@ impl Obstacles {
 
     fn len(&self) -> usize {
         self.hard.len()
+    }
+
+    /// The contact key of `drone` touching obstacle or post `j`.
+    fn pair(&self, drone: usize, j: usize) -> Pair {
+        match self.source[j] {
+            Some(obstacle) => Pair::Obstacle { drone, obstacle },
+            None => Pair::GatePost {
+                drone,
+                post: j - self.first_post,
+            },
+        }
     }
 
     fn positions_at(&self, scene: &Scene, t_s: f64, out: &mut Vec<Vector2<f64>>) {
@@ -209,41 +225,37 @@ fn obstacle_pass(
         times.push(s.t_s.to_bits());
         cache.extend_from_slice(&own);
     }
-    // Squared distances inside the loop; square roots once per obstacle.
-    let r2: Vec<f64> = obs.radius_m.iter().map(|r| r * r).collect();
-    let mut min_d2 = vec![f64::INFINITY; n];
+    let mut min_clearance = vec![f64::INFINITY; n];
     let mut events = 0_u32;
-    let mut in_contact = vec![false; n];
-    for samples in &traj.samples {
-        in_contact.iter_mut().for_each(|c| *c = false);
+    let mut touching = Vec::new();
+    // Drone by drone, in memory order: a drone's obstacle pairs share no key
+    // with another drone's, so its samples are a sequence of checks of its own.
+    for (d, samples) in traj.samples.iter().enumerate() {
+        let mut counter = ContactEvents::new();
         for (k, s) in samples.iter().enumerate() {
-            if !airborne(s.pos_m) {
-                in_contact.iter_mut().for_each(|c| *c = false);
-                continue;
-            }
-            let positions = match times.get(k) {
-                Some(t) if *t == s.t_s.to_bits() => &cache[k * n..(k + 1) * n],
-                _ => {
-                    obs.positions_at(scene, s.t_s, &mut own);
-                    &own[..]
+            if airborne(s.pos_m) {
+                let positions = match times.get(k) {
+                    Some(t) if *t == s.t_s.to_bits() => &cache[k * n..(k + 1) * n],
+                    _ => {
+                        obs.positions_at(scene, s.t_s, &mut own);
+                        &own[..]
+                    }
+                };
+                let xy = Vector2::new(s.pos_m[0], s.pos_m[1]);
+                for (j, (c, r)) in positions.iter().zip(&obs.radius_m).enumerate() {
+                    let clearance_m = cylinder_clearance_m(xy, *c, *r);
+                    min_clearance[j] = min_clearance[j].min(clearance_m);
+                    if touches_cylinder(clearance_m) {
+                        touching.push(obs.pair(d, j));
+                    }
                 }
-            };
-            let (x, y) = (s.pos_m[0], s.pos_m[1]);
-            for j in 0..n {
-                let (dx, dy) = (x - positions[j].x, y - positions[j].y);
-                let d2 = dx * dx + dy * dy;
-                min_d2[j] = min_d2[j].min(d2);
-                let touching = d2 < r2[j];
-                if touching && !in_contact[j] {
-                    events = events.saturating_add(1);
-                }
-                in_contact[j] = touching;
             }
+            counter.check(touching.drain(..), |_| s.pos_m[2], |_| {});
         }
+        events = events.saturating_add(counter.obstacle_events());
     }
     let (mut min_hard, mut min_soft) = (f64::INFINITY, f64::INFINITY);
-    for ((d2, r), hard) in min_d2.iter().zip(&obs.radius_m).zip(&obs.hard) {
-        let clearance = d2.sqrt() - r;
+    for (&clearance, hard) in min_clearance.iter().zip(&obs.hard) {
         if *hard {
             min_hard = min_hard.min(clearance);
         } else {

@@ -1,19 +1,21 @@
-//! Contacts and world queries for a simulated swarm in a scene: drone–obstacle
-//! contact (obstacles and gate posts are vertical cylinders of their radius,
-//! moving obstacles where `Scene::obstacle_at` puts them; a drone is its
-//! centre point, so clearance = horizontal centre distance − radius and
-//! contact is clearance < 0) and drone–drone contact (centres closer than
-//! 0.1 m), with the smallest clearances per kind. Drone pairs are found with
-//! a uniform spatial hash grid, so a query costs O(N) at bounded density.
-//! Pure; buffers are reused, so queries do not allocate once warm. It reports
-//! contacts; what they mean for the mission is the caller's business.
+//! Contacts and world queries for a simulated swarm in a scene, at every
+//! physics step: drone–obstacle and drone–gate-post contact (obstacles where
+//! `Scene::obstacle_at` puts them) and drone–drone contact, by the crate's
+//! one contact rule ([`crate::geometry::contact`]), with the smallest
+//! clearances per kind. Drone pairs are found with the crate's one spatial
+//! index ([`Grid`], in 3-D), so a query costs O(N) at bounded density.
+//! Pure; buffers are reused, so queries do not allocate once warm. It
+//! reports every geometric contact, grounded drones included; which of them
+//! count, and what they mean for the mission, is the caller's business
+//! ([`ContactEvents`](crate::geometry::ContactEvents)).
 
+use crate::geometry::contact::{
+    cylinder_clearance_m, drones_touch, touches_cylinder, Pair, DRONE_CONTACT_M,
+};
+use crate::geometry::Grid;
 use crate::params::ObstacleKind;
 use crate::scene::{v2, Scene};
 use nalgebra::{Vector2, Vector3};
-
-/// Two drones whose centres are closer than this have collided (spec/cli.md).
-pub const DRONE_CONTACT_M: f64 = 0.1;
 
 /// One contact found by a query.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,6 +34,19 @@ pub enum Contact {
     },
     /// Drones `a` < `b` closer than [`DRONE_CONTACT_M`].
     Drones { a: usize, b: usize, distance_m: f64 },
+}
+
+impl Contact {
+    /// What touches what, the key its event is counted under.
+    pub fn pair(&self) -> Pair {
+        match *self {
+            Contact::Obstacle {
+                drone, obstacle, ..
+            } => Pair::Obstacle { drone, obstacle },
+            Contact::GatePost { drone, post, .. } => Pair::GatePost { drone, post },
+            Contact::Drones { a, b, .. } => Pair::Drones { a, b },
+        }
+    }
 }
 
 /// The smallest clearances of one query (None: nothing of that kind).
@@ -54,10 +69,13 @@ fn keep_min(slot: &mut Option<f64>, v: f64) {
     }
 }
 
-/// Reusable query state: the spatial grid and its radius.
+/// Reusable query state: the spatial grid, its radius and the obstacles'
+/// positions at the query's time.
 #[derive(Debug, Clone)]
 pub struct World {
-    grid: SpatialGrid,
+    pair_radius_m: f64,
+    grid: Grid<3>,
+    obstacles_xy: Vec<Vector2<f64>>,
 }
 
 impl World {
@@ -70,7 +88,9 @@ impl World {
             1.0
         };
         World {
-            grid: SpatialGrid::new(r),
+            pair_radius_m: r,
+            grid: Grid::new(),
+            obstacles_xy: Vec::new(),
         }
     }
 
@@ -85,15 +105,18 @@ impl World {
     ) -> Clearances {
         contacts.clear();
         let mut out = Clearances::default();
+        self.obstacles_xy.clear();
+        self.obstacles_xy
+            .extend((0..scene.obstacles.len()).map(|i| scene.obstacle_at(i, t_s)));
         for (drone, p) in pos_m.iter().enumerate() {
             let xy = Vector2::new(p.x, p.y);
-            for (i, o) in scene.obstacles.iter().enumerate() {
-                let clearance_m = (xy - scene.obstacle_at(i, t_s)).norm() - o.radius;
+            for (i, (o, c)) in scene.obstacles.iter().zip(&self.obstacles_xy).enumerate() {
+                let clearance_m = cylinder_clearance_m(xy, *c, o.radius);
                 match o.kind {
                     ObstacleKind::Hard => keep_min(&mut out.hard_m, clearance_m),
                     ObstacleKind::Soft => keep_min(&mut out.soft_m, clearance_m),
                 }
-                if clearance_m < 0.0 {
+                if touches_cylinder(clearance_m) {
                     contacts.push(Contact::Obstacle {
                         drone,
                         obstacle: i,
@@ -103,9 +126,9 @@ impl World {
             }
             if let Some(g) = &scene.gate {
                 for (post, c) in g.posts.iter().enumerate() {
-                    let clearance_m = (xy - v2(*c)).norm() - g.post_radius;
+                    let clearance_m = cylinder_clearance_m(xy, v2(*c), g.post_radius);
                     keep_min(&mut out.gate_m, clearance_m);
-                    if clearance_m < 0.0 {
+                    if touches_cylinder(clearance_m) {
                         contacts.push(Contact::GatePost {
                             drone,
                             post,
@@ -115,11 +138,14 @@ impl World {
                 }
             }
         }
-        self.grid.build(pos_m);
-        let radius = self.grid.cell_m;
+        let radius = self.pair_radius_m;
+        self.grid.rebuild(pos_m, radius);
         self.grid.for_each_pair_within(pos_m, radius, |a, b, d| {
+            if d >= radius {
+                return;
+            }
             keep_min(&mut out.drones_m, d);
-            if d < DRONE_CONTACT_M {
+            if drones_touch(d) {
                 contacts.push(Contact::Drones {
                     a,
                     b,
@@ -131,139 +157,43 @@ impl World {
     }
 }
 
-/// A uniform grid over x–y hashed into buckets (counting sort, no per-cell
-/// allocation): pairs closer than the cell size are in neighbouring cells.
-#[derive(Debug, Clone)]
-pub struct SpatialGrid {
-    cell_m: f64,
-    bucket_start: Vec<u32>,
-    entries: Vec<u32>,
-    bucket_of: Vec<u32>,
-}
-
-impl SpatialGrid {
-    /// A grid of square cells `cell_m` wide (> 0).
-    pub fn new(cell_m: f64) -> Self {
-        SpatialGrid {
-            cell_m,
-            bucket_start: Vec::new(),
-            entries: Vec::new(),
-            bucket_of: Vec::new(),
-        }
-    }
-
-    fn cell(&self, p: &Vector3<f64>) -> (i64, i64) {
-        // `as` saturates (NaN → 0): a bad position cannot panic here.
-        (
-            (p.x / self.cell_m).floor() as i64,
-            (p.y / self.cell_m).floor() as i64,
-        )
-    }
-
-    fn bucket(&self, cell: (i64, i64)) -> u32 {
-        let h = (cell.0.wrapping_mul(73_856_093) ^ cell.1.wrapping_mul(19_349_663)) as u64;
-        (h & (self.bucket_start.len() as u64 - 2)) as u32
-    }
-
-    /// Sort the drones at `pos_m` into buckets.
-    pub fn build(&mut self, pos_m: &[Vector3<f64>]) {
-        let buckets = (2 * pos_m.len()).next_power_of_two().max(16);
-        self.bucket_start.clear();
-        self.bucket_start.resize(buckets + 1, 0);
-        self.bucket_of.clear();
-        for p in pos_m {
-            let b = self.bucket(self.cell(p));
-            self.bucket_of.push(b);
-            self.bucket_start[b as usize + 1] += 1;
-        }
-        for i in 1..self.bucket_start.len() {
-            self.bucket_start[i] += self.bucket_start[i - 1];
-        }
-        self.entries.clear();
-        self.entries.resize(pos_m.len(), 0);
-        for i in 0..self.bucket_of.len() {
-            let b = self.bucket_of[i] as usize;
-            self.entries[self.bucket_start[b] as usize] = i as u32;
-            self.bucket_start[b] += 1;
-        }
-        // Filling advanced each start to the next bucket's start: shift back.
-        for i in (1..self.bucket_start.len()).rev() {
-            self.bucket_start[i] = self.bucket_start[i - 1];
-        }
-        self.bucket_start[0] = 0;
-    }
-
-    /// Call `f(a, b, distance)` once for every pair a < b of the drones the
-    /// grid was built from whose centres are closer than `radius_m` (≤ the
-    /// cell size).
-    pub fn for_each_pair_within(
-        &self,
-        pos_m: &[Vector3<f64>],
-        radius_m: f64,
-        mut f: impl FnMut(usize, usize, f64),
-    ) {
-        if pos_m.len() != self.bucket_of.len() || self.bucket_start.is_empty() {
-            return;
-        }
-        for (a, pa) in pos_m.iter().enumerate() {
-            let (cx, cy) = self.cell(pa);
-            let mut seen = [u32::MAX; 9];
-            let mut n = 0;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    let b = self.bucket((cx.wrapping_add(dx), cy.wrapping_add(dy)));
-                    if seen[..n].contains(&b) {
-                        continue;
-                    }
-                    seen[n] = b;
-                    n += 1;
-                    let (lo, hi) = (
-                        self.bucket_start[b as usize] as usize,
-                        self.bucket_start[b as usize + 1] as usize,
-                    );
-                    for &j in &self.entries[lo..hi] {
-                        let j = j as usize;
-                        if j <= a {
-                            continue;
-                        }
-                        let d = (pos_m[j] - pa).norm();
-                        if d < radius_m {
-                            f(a, j, d);
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn brute(pos: &[Vector3<f64>], r: f64) -> Vec<(usize, usize)> {
-        let mut v = Vec::new();
-        for a in 0..pos.len() {
-            for b in a + 1..pos.len() {
-                if (pos[a] - pos[b]).norm() < r {
-                    v.push((a, b));
+    proptest! {
+        /// Drone pairs and their smallest distance as the O(N²) definition.
+        #[test]
+        fn drone_contacts_equal_all_pairs(
+            pts in prop::collection::vec((-1.0f64..1.0, -1.0f64..1.0, 0.0f64..0.6), 0..120),
+        ) {
+            let pos: Vec<_> = pts.iter().map(|p| Vector3::new(p.0, p.1, p.2)).collect();
+            let mut w = World::new(0.5);
+            let mut contacts = Vec::new();
+            let c = w.query(&scene(), 0.0, &pos, &mut contacts);
+            let mut got: Vec<_> = contacts
+                .iter()
+                .filter_map(|c| match *c {
+                    Contact::Drones { a, b, .. } => Some((a, b)),
+                    _ => None,
+                })
+                .collect();
+            got.sort_unstable();
+            let (mut want, mut best) = (Vec::new(), None::<f64>);
+            for a in 0..pos.len() {
+                for b in a + 1..pos.len() {
+                    let d = (pos[b] - pos[a]).norm();
+                    if d < 0.5 && best.is_none_or(|m| d < m) {
+                        best = Some(d);
+                    }
+                    if d < DRONE_CONTACT_M {
+                        want.push((a, b));
+                    }
                 }
             }
-        }
-        v
-    }
-
-    proptest! {
-        #[test]
-        fn grid_finds_exactly_the_close_pairs(pts in prop::collection::vec((-3.0f64..3.0, -3.0f64..3.0, 0.0f64..2.0), 0..120)) {
-            let pos: Vec<_> = pts.iter().map(|p| Vector3::new(p.0, p.1, p.2)).collect();
-            let mut grid = SpatialGrid::new(0.5);
-            grid.build(&pos);
-            let mut found = Vec::new();
-            grid.for_each_pair_within(&pos, 0.5, |a, b, _| found.push((a, b)));
-            found.sort_unstable();
-            prop_assert_eq!(found, brute(&pos, 0.5));
+            prop_assert_eq!(got, want);
+            prop_assert_eq!(c.drones_m, best);
         }
     }
 
