@@ -72,7 +72,7 @@
 //!    gain·k_impF·r_imp (0.29 m for soft, half for hard) through a second
 //!    ODE per kind (soft: heavy and slow; hard: light and quick).
 //! 5. **Separation**: references repel within `drone_sep_m` (found with
-//!    `grid`, so a tick is O(N)); the leader has right of way.
+//!    `geometry::Grid`, so a tick is O(N)); the leader has right of way.
 //! 6. **Guard**: a velocity filter removes, progressively within d₀, the part
 //!    of each reference's velocity (relative to a moving obstacle) that heads
 //!    into an obstacle's keep-out circle, turning it tangential at the same
@@ -97,7 +97,6 @@
 pub mod apf;
 pub mod config;
 pub mod formation;
-pub mod grid;
 pub mod impedance;
 pub mod nav;
 pub mod obstacle_link;

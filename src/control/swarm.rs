@@ -6,11 +6,11 @@
 use super::apf::{self, LeaderInput, LeaderPlanner};
 use super::config::ControlConfig;
 use super::formation;
-use super::grid::Grid;
 use super::impedance::{LinkModel, LinkParams, LinkState};
 use super::obstacle_link::{Deflection, Demand, ObstacleLinks};
 use super::safety::{self, Disc, Fence};
 use super::{ControlError, ObstacleView, TickInput, TickOutput};
+use crate::geometry::Grid;
 use crate::params::ImpedanceParams;
 use crate::scene::Arena;
 use crate::setpoint::OnboardIntegral;

@@ -7,8 +7,8 @@
 //! leader has right of way) keeps its previous, checked setpoint. Counts
 //! every intervention. Pure; allocation-free once warm.
 
-use crate::control::grid::Grid;
 use crate::control::safety::Fence;
+use crate::geometry::Grid;
 use crate::scene::Arena;
 use nalgebra::{Vector2, Vector3};
 use serde::Serialize;
