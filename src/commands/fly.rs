@@ -359,7 +359,7 @@ async fn fly_sim(
     cfg: MissionConfig,
     specs: Option<Vec<DroneSpec>>,
 ) -> anyhow::Result<u8> {
-    let feed = fly_feed::start(a.obstacle_feed.as_deref(), scene, cfg.max_obstacle_age_s)?;
+    let feed = fly_feed::start(a.obstacle_feed.as_deref(), scene)?;
     let clock = feed.as_ref().map(|f| f.0.clone());
     let mut m = mission_for(scene, chosen, cfg, SimFleet::ONBOARD, feed.map(|f| f.1))?;
     let starts = flight::jittered_starts(&m, a.seed);
@@ -476,7 +476,7 @@ async fn fly_radio(
             (e, _) => radio_error(e),
         })?
     };
-    let feed = fly_feed::start(a.obstacle_feed.as_deref(), scene, cfg.max_obstacle_age_s)?;
+    let feed = fly_feed::start(a.obstacle_feed.as_deref(), scene)?;
     let plan = RadioPlan {
         scene,
         chosen,

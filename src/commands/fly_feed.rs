@@ -59,7 +59,6 @@ pub fn parse_line(text: &str) -> Result<Vec<FedObstacle>, String> {
 pub fn start(
     path: Option<&Path>,
     scene: &Scene,
-    _max_age_s: f64,
 ) -> anyhow::Result<Option<(FeedClock, Box<dyn ObstacleSource>)>> {
     let Some(path) = path else {
         return Ok(None);
