@@ -22,6 +22,9 @@ use nalgebra::Vector2;
 
 /// Closest D is clamped here so the 1/D² term stays finite (m).
 const D_MIN_M: f64 = 0.02;
+/// Below this speed cap (m/s) the leader is held back on purpose, and the
+/// stall detector does not count its slow progress.
+const STALL_MIN_CAP_MPS: f64 = 0.3;
 /// Escape mode: circulation × this, attraction × `ESCAPE_ATTRACTION`.
 const ESCAPE_TANGENT: f64 = 3.0;
 const ESCAPE_ATTRACTION: f64 = 0.3;
@@ -118,6 +121,9 @@ pub struct LeaderInput<'a> {
     pub obstacles: &'a [ObstacleView],
     /// Speed cap from the cruise limit, the waiting factor and soft obstacles.
     pub speed_cap_mps: f64,
+    /// The goal is a waypoint to fly through (a gate's), not to stop at: no
+    /// braking toward it and no goal fade of the repulsion.
+    pub waypoint: bool,
     pub fence: &'a Fence,
 }
 
@@ -148,6 +154,9 @@ pub struct LeaderPlanner {
     tie_side: f64,
     window_t0_s: f64,
     window_dist0_m: f64,
+    /// The goal when the window opened: progress toward a goal that moves
+    /// (a gate's look-ahead point, a moving goal) is not measured.
+    window_goal_m: Vector2<f64>,
     window_open: bool,
     escape_until_s: f64,
     stalls: u32,
@@ -193,7 +202,12 @@ impl LeaderPlanner {
         // Progress is measured along the planned way when there is one (a
         // detour is not a stall).
         let to_go = self.nav_tight.cost_m(inp.pos_m).unwrap_or(dist);
-        self.watch_progress(cfg, inp.t_s, to_go);
+        if inp.speed_cap_mps < STALL_MIN_CAP_MPS {
+            // Told to go slow (waiting for a follower, near a person): slow
+            // progress is not a stall.
+            self.window_open = false;
+        }
+        self.watch_progress(cfg, inp.t_s, to_go, inp.goal_m);
         if dist < 1e-9 {
             return inp.goal_vel_mps;
         }
@@ -213,7 +227,11 @@ impl LeaderPlanner {
         // ½·k_rep·(1/D − 1/d₀)²·u², u = dist/goal_fade, whose gradient has the
         // paper's term × u² plus a pull toward the goal, so the goal stays the
         // minimum even beside an obstacle.
-        let u = (dist / cfg.goal_fade_m).min(1.0);
+        let u = if inp.waypoint {
+            1.0
+        } else {
+            (dist / cfg.goal_fade_m).min(1.0)
+        };
         let mut push = Vector2::zeros();
         for (j, o) in inp.obstacles.iter().enumerate() {
             let Some((d, n)) = clearance(inp.pos_m, o, cfg.margin_m(o.kind), cfg.predict_s) else {
@@ -254,6 +272,9 @@ impl LeaderPlanner {
         let Some(dir) = f.try_normalize(1e-12) else {
             return Vector2::zeros();
         };
+        if inp.waypoint {
+            return dir * inp.speed_cap_mps;
+        }
         let brake = (2.0 * 0.6 * cfg.max_accel_mps2 * dist).sqrt();
         let approach = cfg.goal_gain_per_s * dist + inp.goal_vel_mps.norm();
         dir * inp.speed_cap_mps.min(brake).min(approach)
@@ -313,11 +334,12 @@ impl LeaderPlanner {
         }
     }
 
-    fn watch_progress(&mut self, cfg: &ControlConfig, t_s: f64, dist_m: f64) {
-        if !self.window_open {
+    fn watch_progress(&mut self, cfg: &ControlConfig, t_s: f64, dist_m: f64, goal_m: Vector2<f64>) {
+        if !self.window_open || (goal_m - self.window_goal_m).norm() > cfg.stall_progress_m {
             self.window_open = true;
             self.window_t0_s = t_s;
             self.window_dist0_m = dist_m;
+            self.window_goal_m = goal_m;
             return;
         }
         if t_s - self.window_t0_s < cfg.stall_window_s {
@@ -334,6 +356,7 @@ impl LeaderPlanner {
         }
         self.window_t0_s = t_s;
         self.window_dist0_m = dist_m;
+        self.window_goal_m = goal_m;
     }
 }
 
@@ -373,6 +396,7 @@ mod tests {
             goal_vel_mps: Vector2::zeros(),
             obstacles,
             speed_cap_mps: 1.0,
+            waypoint: false,
         }
     }
 

@@ -76,23 +76,34 @@ pub struct ControlConfig {
     /// outward, pulls the follower back smoothly (no jump).
     pub max_stretch_m: f64,
     pub end_stop_rad_s: f64,
-    /// The leader waits for its followers: above `stretch_free_m` of link
-    /// stretch its speed cap (cruise, or the soft-obstacle cap) falls
-    /// linearly, reaching `min_leader_speed_frac` of it at `stretch_stop_m`.
-    /// (The stretch counted is the larger of the links' actual |Δx| and the
-    /// trail F·v/k that the leader's current speed will cause.)
-    pub stretch_free_m: f64,
-    pub stretch_stop_m: f64,
-    pub min_leader_speed_frac: f64,
-    /// A follower's reference may outrun its leader by at most ω_n·rejoin_m
-    /// (ω_n = √(k/m) of its link): stiff links snap back, soft ones drift.
+    /// The leader's cruise speed follows from its links: at speed v a
+    /// follower trails its slot by F·v/k, so the leader flies no faster than
+    /// the speed at which that trail is `trail_frac` of the separation c
+    /// (the formation keeps its shape), and never above `max_speed_mps`.
+    /// Hard parameters allow the full 1 m/s; the paper's soft ones about
+    /// 0.6 m/s (c/2 · k/F = 0.375 · 0.5/0.3), as its real flights.
+    pub trail_frac: f64,
+    /// The leader waits for a stretched link: a follower's actual stretch
+    /// |Δx| beyond `stretch_free_frac` × c (more than its steady trail: it
+    /// is held back) lowers the leader's speed cap linearly, to zero at
+    /// `stretch_stop_frac` × c; the follower's link then pulls it back and
+    /// the leader goes on. No floor: the wait ends by the link's dynamics.
+    pub stretch_free_frac: f64,
+    pub stretch_stop_frac: f64,
+    /// A follower's reference may outrun its slot by at most ω_n·|Δx| (its
+    /// link's own rejoin speed, ω_n = √(k/m)), and never less than
+    /// ω_n·rejoin_m: stiff links snap back, soft ones drift.
     pub rejoin_m: f64,
-    /// Drone–drone separation between references (m, centre to centre;
-    /// reduced to 90 % of the formation's own spacing if that is smaller).
-    pub drone_sep_m: f64,
-    /// The safety stage keeps references at least this far apart (m; reduced
-    /// to 80 % of the formation's spacing if that is smaller).
-    pub min_drone_gap_m: f64,
+    /// References repel each other within this fraction of the formation's
+    /// spacing (the retrieved separation c for any swarm size): the drone
+    /// spacing follows c.
+    pub drone_sep_frac: f64,
+    /// The safety stage keeps references at least this fraction of the
+    /// formation's spacing apart …
+    pub min_drone_gap_frac: f64,
+    /// … and never less than this (m): 0.1 m is a collision, and the drones
+    /// track their references to a few centimetres.
+    pub min_drone_gap_floor_m: f64,
     /// Gain of the drone–drone repulsion (1/s).
     pub k_sep_per_s: f64,
     /// Geofence: the arena shrunk by this margin (m), and the ceiling lowered by
@@ -155,12 +166,13 @@ impl Default for ControlConfig {
             },
             max_stretch_m: 0.8,
             end_stop_rad_s: 2.0,
-            stretch_free_m: 0.1,
-            stretch_stop_m: 0.5,
-            min_leader_speed_frac: 0.25,
+            trail_frac: 0.5,
+            stretch_free_frac: 1.0,
+            stretch_stop_frac: 2.0,
             rejoin_m: 0.3,
-            drone_sep_m: 0.3,
-            min_drone_gap_m: 0.2,
+            drone_sep_frac: 0.9,
+            min_drone_gap_frac: 0.6,
+            min_drone_gap_floor_m: 0.15,
             k_sep_per_s: 3.0,
             geofence_margin_m: 0.10,
             fence_brake_per_s: 2.0,
@@ -217,6 +229,7 @@ impl ControlConfig {
             ("goal_gain_per_s", self.goal_gain_per_s),
             ("goal_fade_m", self.goal_fade_m),
             ("r_imp_m", self.r_imp_m),
+            ("trail_frac", self.trail_frac),
             ("max_stretch_m", self.max_stretch_m),
             ("end_stop_rad_s", self.end_stop_rad_s),
             ("leash_m", self.leash_m),
@@ -236,11 +249,11 @@ impl ControlConfig {
             ("k_imp_f", self.k_imp_f),
             ("soft_link.gain", self.soft_link.gain),
             ("hard_link.gain", self.hard_link.gain),
-            ("stretch_free_m", self.stretch_free_m),
-            ("min_leader_speed_frac", self.min_leader_speed_frac),
+            ("stretch_free_frac", self.stretch_free_frac),
             ("rejoin_m", self.rejoin_m),
-            ("drone_sep_m", self.drone_sep_m),
-            ("min_drone_gap_m", self.min_drone_gap_m),
+            ("drone_sep_frac", self.drone_sep_frac),
+            ("min_drone_gap_frac", self.min_drone_gap_frac),
+            ("min_drone_gap_floor_m", self.min_drone_gap_floor_m),
             ("k_sep_per_s", self.k_sep_per_s),
             ("geofence_margin_m", self.geofence_margin_m),
             ("ceiling_margin_m", self.ceiling_margin_m),
@@ -273,18 +286,11 @@ impl ControlConfig {
                 "must exceed soft_slow_inner_m",
             );
         }
-        if self.stretch_stop_m <= self.stretch_free_m {
+        if self.stretch_stop_frac <= self.stretch_free_frac {
             return bad(
-                "stretch_stop_m",
-                self.stretch_stop_m,
-                "must exceed stretch_free_m",
-            );
-        }
-        if self.min_leader_speed_frac > 1.0 {
-            return bad(
-                "min_leader_speed_frac",
-                self.min_leader_speed_frac,
-                "must be ≤ 1",
+                "stretch_stop_frac",
+                self.stretch_stop_frac,
+                "must exceed stretch_free_frac",
             );
         }
         for (field, c, m) in [

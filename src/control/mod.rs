@@ -71,8 +71,9 @@
 //!    obstacle's surface a follower's target is pushed away by up to
 //!    gain·k_impF·r_imp (0.29 m for soft, half for hard) through a second
 //!    ODE per kind (soft: heavy and slow; hard: light and quick).
-//! 5. **Separation**: references repel within `drone_sep_m` (found with
-//!    `geometry::Grid`, so a tick is O(N)); the leader has right of way.
+//! 5. **Separation**: references repel within `drone_sep_frac` × the
+//!    formation's spacing (c; found with `geometry::Grid`, so a tick is
+//!    O(N)); the leader has right of way.
 //! 6. **Guard**: a velocity filter removes, progressively within d₀, the part
 //!    of each reference's velocity (relative to a moving obstacle) that heads
 //!    into an obstacle's keep-out circle, turning it tangential at the same
@@ -97,6 +98,7 @@
 pub mod apf;
 pub mod config;
 pub mod formation;
+pub mod gate;
 pub mod impedance;
 pub mod nav;
 pub mod obstacle_link;
@@ -173,6 +175,8 @@ pub enum ControlError {
     Params { field: &'static str, value: f64 },
     #[error("{what} must be finite, found {value}")]
     NotFinite { what: &'static str, value: f64 },
+    #[error(transparent)]
+    Gate(#[from] gate::GateTooNarrow),
 }
 
 /// The scene's obstacles at time `t_s`, with their velocities along their

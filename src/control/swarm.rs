@@ -6,13 +6,14 @@
 use super::apf::{self, LeaderInput, LeaderPlanner};
 use super::config::ControlConfig;
 use super::formation;
+use super::gate::GatePassage;
 use super::impedance::{LinkModel, LinkParams, LinkState};
 use super::obstacle_link::{Deflection, Demand, ObstacleLinks};
 use super::safety::{self, Disc, Fence};
 use super::{ControlError, ObstacleView, TickInput, TickOutput};
 use crate::geometry::Grid;
 use crate::params::ImpedanceParams;
-use crate::scene::Arena;
+use crate::scene::{Arena, Gate};
 use crate::setpoint::OnboardIntegral;
 use nalgebra::{Vector2, Vector3};
 
@@ -32,7 +33,18 @@ pub struct SwarmController {
     params: ImpedanceParams,
     altitude_m: f64,
     leader_start_m: Vector2<f64>,
+    /// The formation's ring offsets (`formation`), and the offsets flown
+    /// now (the ring folded toward the gate's column block), with how fast
+    /// they move (m/s) and last tick's offsets.
+    ring: Vec<Vector2<f64>>,
     slots: Vec<Vector2<f64>>,
+    slot_vel: Vec<Vector2<f64>>,
+    slots_prev: Vec<Vector2<f64>>,
+    gate: Option<GatePassage>,
+    /// Per follower: its link stretch last tick (m) and how long it has
+    /// been stretched beyond the free stretch without closing in (s).
+    stretch_prev: Vec<f64>,
+    stuck_s: Vec<f64>,
     sep_m: f64,
     /// The smallest distance the safety stage keeps between references.
     gap_m: f64,
@@ -113,12 +125,9 @@ impl SwarmController {
         })?;
         let mut slots = Vec::with_capacity(followers);
         formation::slot_offsets(followers, params.separation, &mut slots);
-        let sep_m = cfg
-            .drone_sep_m
-            .min(0.9 * formation::min_spacing_m(followers, params.separation));
-        let gap_m = cfg
-            .min_drone_gap_m
-            .min(0.8 * formation::min_spacing_m(followers, params.separation));
+        let spacing = formation::min_spacing_m(followers, params.separation).min(params.separation);
+        let sep_m = cfg.drone_sep_frac * spacing;
+        let gap_m = (cfg.min_drone_gap_frac * spacing).max(cfg.min_drone_gap_floor_m);
         let leader = Ref {
             p: leader_start_m,
             v: Vector2::zeros(),
@@ -142,6 +151,12 @@ impl SwarmController {
             deflections: vec![Deflection::default(); followers],
             staged: Vec::with_capacity(followers),
             drone_pts: Vec::with_capacity(followers + 1),
+            ring: slots.clone(),
+            slot_vel: vec![Vector2::zeros(); followers],
+            slots_prev: slots.clone(),
+            gate: None,
+            stretch_prev: vec![0.0; followers],
+            stuck_s: vec![0.0; followers],
             slots,
             sep_m,
             gap_m,
@@ -182,8 +197,37 @@ impl SwarmController {
         self.onboard
     }
 
-    /// Formation slots relative to the leader, one per follower: place
-    /// follower k at `leader_start + slot_offsets()[k]` before take-off.
+    /// Fly through `gate` on the way to `goal` (see `control::gate`): the
+    /// leader's plan crosses it along its normal and the formation folds to
+    /// fit between the posts. An error when not even one drone fits.
+    /// `obstacles` (as at the start) keep the approach point clear.
+    pub fn with_gate(
+        mut self,
+        gate: &Gate,
+        goal_m: Vector2<f64>,
+        obstacles: &[ObstacleView],
+    ) -> Result<Self, ControlError> {
+        self.gate = GatePassage::plan(
+            gate,
+            self.leader_start_m,
+            goal_m,
+            &self.ring,
+            self.params.separation,
+            &self.cfg,
+            obstacles,
+        )?;
+        // The drones take off on the ring; the fold starts in the air.
+        Ok(self)
+    }
+
+    /// The gate passage, when the swarm flies through a gate.
+    pub fn gate(&self) -> Option<&GatePassage> {
+        self.gate.as_ref()
+    }
+
+    /// Formation slots relative to the leader now, one per follower: the
+    /// ring, folded where the swarm passes a gate. Before take-off, follower
+    /// k stands at `leader_start + slot_offsets()[k]`.
     pub fn slot_offsets(&self) -> &[Vector2<f64>] {
         &self.slots
     }
@@ -199,7 +243,7 @@ impl SwarmController {
             self.altitude_m,
         );
         std::iter::once(self.leader_start_m)
-            .chain(self.slots.iter().map(|o| self.leader_start_m + o))
+            .chain(self.ring.iter().map(|o| self.leader_start_m + o))
             .map(|p| fence.clamp(p))
             .collect()
     }
@@ -254,9 +298,23 @@ impl SwarmController {
             .rebuild(&self.drone_pts, self.sep_m.max(2.0 * self.gap_m));
 
         let leader_prev = self.leader;
-        let a_leader = self.step_leader(inp, &fence, goal, dt);
+        // Through a gate: its waypoints before the goal.
+        let target = match self.gate.as_mut().and_then(|g| g.waypoint(leader_prev.p)) {
+            Some(w) => Target {
+                pos_m: w,
+                vel_mps: Vector2::zeros(),
+                waypoint: true,
+            },
+            None => Target {
+                pos_m: goal.0,
+                vel_mps: goal.1,
+                waypoint: false,
+            },
+        };
+        self.step_leader(inp, &fence, target, dt);
+        self.fold_slots(dt);
         for i in 0..self.followers.len() {
-            let r = self.step_follower(i, inp, &fence, leader_prev.p, a_leader, dt);
+            let r = self.step_follower(i, inp, &fence, leader_prev.p, dt);
             self.staged.push(r);
         }
         for (r, s) in self.followers.iter_mut().zip(self.staged.drain(..)) {
@@ -388,35 +446,66 @@ impl SwarmController {
         }
     }
 
-    /// Move the leader's reference; returns its planned acceleration this tick.
-    fn step_leader(
-        &mut self,
-        inp: &TickInput,
-        fence: &Fence,
-        (goal, goal_vel): (Vector2<f64>, Vector2<f64>),
-        dt: f64,
-    ) -> Vector2<f64> {
-        let cfg = self.cfg;
-        let prev = self.leader;
-        let trail = self.params.force / self.params.stiffness * self.leader_plan_v.norm();
-        let stretch = self
+    /// Update how long each stretched follower has failed to close in.
+    fn watch_stuck(&mut self, dt: f64) {
+        let free = self.cfg.stretch_free_frac * self.params.separation;
+        for ((l, prev), stuck) in self
             .links
             .iter()
-            .map(|l| l.x_m.norm())
-            .fold(trail, f64::max);
-        let wait = 1.0
-            - (1.0 - cfg.min_leader_speed_frac)
-                * ((stretch - cfg.stretch_free_m) / (cfg.stretch_stop_m - cfg.stretch_free_m))
-                    .clamp(0.0, 1.0);
-        let cap = wait * apf::soft_speed_cap(&cfg, prev.p, cfg.max_speed_mps, inp.obstacles);
+            .zip(&mut self.stretch_prev)
+            .zip(&mut self.stuck_s)
+        {
+            let s = l.x_m.norm();
+            let closing = (*prev - s) / dt;
+            if s > free && closing < STUCK_RATE_MPS {
+                *stuck += dt;
+            } else {
+                *stuck = 0.0;
+            }
+            *prev = s;
+        }
+    }
+
+    /// The slots for the leader's new position (folding toward the gate's
+    /// column block and back), and how fast they moved.
+    fn fold_slots(&mut self, dt: f64) {
+        let Some(g) = &self.gate else {
+            return;
+        };
+        std::mem::swap(&mut self.slots_prev, &mut self.slots);
+        g.offsets(&self.ring, g.fold(self.leader.p), &mut self.slots);
+        for ((v, now), before) in self
+            .slot_vel
+            .iter_mut()
+            .zip(&self.slots)
+            .zip(&self.slots_prev)
+        {
+            *v = (now - before) / dt;
+        }
+    }
+
+    /// Move the leader's reference toward `target`.
+    fn step_leader(&mut self, inp: &TickInput, fence: &Fence, target: Target, dt: f64) {
+        let cfg = self.cfg;
+        let prev = self.leader;
+        self.watch_stuck(dt);
+
+        let cap = wait_cap(&self.params, &cfg, &self.links, &self.stuck_s)
+            * apf::soft_speed_cap(
+                &cfg,
+                prev.p,
+                cruise_speed_mps(&self.params, &cfg),
+                inp.obstacles,
+            );
         let v_des = self.planner.desired_velocity(
             &cfg,
             &LeaderInput {
                 t_s: inp.t_s,
                 pos_m: prev.p,
                 vel_mps: prev.v,
-                goal_m: goal,
-                goal_vel_mps: goal_vel,
+                goal_m: target.pos_m,
+                goal_vel_mps: target.vel_mps,
+                waypoint: target.waypoint,
                 obstacles: inp.obstacles,
                 speed_cap_mps: cap,
                 fence,
@@ -428,8 +517,10 @@ impl SwarmController {
         let plan_prev = self.leader_plan_v;
         let plan = plan_prev + cap_norm(v_des - plan_prev, cfg.max_accel_mps2 * dt);
         self.leader_plan_v = plan;
-        let mut v = plan + self.separation_push(0, prev.p);
-        v = apf::guard_velocity(&cfg, prev.p, v, inp.obstacles);
+        // The leader has right of way: no separation push from its
+        // followers (they yield; the safety stage's discs still keep it off
+        // them), so a follower held in a corner cannot hold it off its goal.
+        let mut v = apf::guard_velocity(&cfg, prev.p, plan, inp.obstacles);
         v = cap_norm(
             fence.brake_velocity(prev.p, v, cfg.fence_brake_per_s),
             cfg.safety_speed_mps,
@@ -449,8 +540,6 @@ impl SwarmController {
         );
         let v_new = (p - prev.p) / dt;
         self.leader = Ref { p, v: v_new };
-        // The links feel the planned (smooth, bounded) acceleration.
-        (plan - plan_prev) / dt
     }
 
     /// Move follower `i`'s reference (returned, committed after all moved).
@@ -460,17 +549,21 @@ impl SwarmController {
         inp: &TickInput,
         fence: &Fence,
         leader_prev_m: Vector2<f64>,
-        a_leader: Vector2<f64>,
         dt: f64,
     ) -> Ref {
         let cfg = self.cfg;
         let prev = self.followers[i];
+        let slot_prev = self.slots_prev.get(i).copied().unwrap_or(self.slots[i]);
         let slot = self.slots[i];
         self.gather(inp.obstacles, prev.p);
         // The link offset is whatever separates the reference from its slot
         // and deflection (so the leash and last tick's constraints count).
         let defl_prev = self.deflections[i].offset_m();
-        self.links[i].x_m = prev.p - (leader_prev_m + slot) - defl_prev;
+        // (Last tick's slot: the slot's own motion, like the leader's, carries
+        // the reference along; the link answers only the leader's drag.)
+        // A slot outside the geofence (a small room, a long column) is aimed
+        // at where the fence lets the follower be.
+        self.links[i].x_m = prev.p - fence.clamp(leader_prev_m + slot_prev) - defl_prev;
         let mut demand = Demand::default();
         for o in &self.near {
             self.obstacle_links.add_demand(prev.p, o, &mut demand);
@@ -478,23 +571,52 @@ impl SwarmController {
         self.obstacle_links.step(&mut self.deflections[i], &demand);
         let v_leader = self.leader.v;
         let m = self.params.mass;
-        let mut f_ext = -v_leader * self.params.force - a_leader * m;
+        let mut f_ext = -v_leader * self.params.force;
         f_ext += end_stop(&self.links[i], m, cfg.max_stretch_m, cfg.end_stop_rad_s);
         self.link.step(&mut self.links[i], f_ext);
         if !self.links[i].is_finite() {
             self.links[i] = LinkState::default();
         }
+        let n_obstacle_discs = self.discs.len();
         self.push_drone_discs(i + 1, prev.p);
         let defl = self.deflections[i];
-        let free = self.leader.p + slot + self.links[i].x_m + defl.offset_m();
+        let slot_m = fence.clamp(self.leader.p + slot);
+        let free = slot_m + self.links[i].x_m + defl.offset_m();
 
-        let mut v = (free - prev.p) / dt + self.separation_push(i + 1, prev.p);
+        // Around an obstacle that stands between the follower and its target,
+        // not into it: the follower plans its own way round.
+        // Through the gate, not round a post: a follower whose way crosses
+        // the gate's line outside the opening aims at its mouth first.
+        let aim = self.gate.as_ref().map_or(free, |g| g.through(prev.p, free));
+        let v_aim = if aim == free {
+            (free - prev.p) / dt
+        } else {
+            (aim - prev.p).try_normalize(1e-9).unwrap_or_default() * ((free - prev.p) / dt).norm()
+        };
+        let mut v =
+            detour(&cfg, prev.p, v_aim, aim, &self.near) + self.separation_push(i + 1, prev.p);
         let omega = (self.params.stiffness / self.params.mass).sqrt();
+        let v_slot = v_leader + self.slot_vel.get(i).copied().unwrap_or_default();
+        // The link rejoins at its own pace: ω·|Δx| (at least ω·rejoin_m).
+        let stretch = self.links[i].x_m.norm().max(cfg.rejoin_m);
         let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.follower_max_speed_mps, &self.near)
-            .min(v_leader.norm() + omega * cfg.rejoin_m);
+            .min(v_slot.norm() + omega * stretch);
         v = cap_norm(v, cap);
         v = prev.v + cap_norm(v - prev.v, 1.5 * cfg.max_accel_mps2 * dt);
         v = apf::guard_velocity(&cfg, prev.p, v, &self.near);
+        // Around another drone's keep-out disc rather than into it, on the
+        // side of the slot: a follower behind the leader goes round it.
+        let toward = slot_m - prev.p;
+        v = slide_around(
+            prev.p,
+            v,
+            &self.discs[n_obstacle_discs..],
+            toward,
+            self.gap_m,
+        );
+        // The guard and the slide turn the velocity; neither may lift it
+        // above the cap (the slow-down near a person holds whatever the way).
+        v = cap_norm(v, cap.max(guard_floor_mps(&cfg, prev.p, &self.near)));
         v = cap_norm(
             fence.brake_velocity(prev.p, v, cfg.fence_brake_per_s),
             cfg.safety_speed_mps,
@@ -716,6 +838,51 @@ impl SwarmController {
     }
 }
 
+/// Where the leader heads this tick: the goal, or a gate waypoint it flies
+/// through without braking.
+#[derive(Debug, Clone, Copy)]
+struct Target {
+    pos_m: Vector2<f64>,
+    vel_mps: Vector2<f64>,
+    waypoint: bool,
+}
+
+/// The leader's cruise speed its links allow (m/s): the speed at which a
+/// follower's steady trail F·v/k is `trail_frac` of the separation, capped
+/// at the cruise limit (see [`ControlConfig::trail_frac`]).
+pub fn cruise_speed_mps(p: &ImpedanceParams, cfg: &ControlConfig) -> f64 {
+    let v = cfg.trail_frac * p.separation * p.stiffness / p.force;
+    if v.is_finite() {
+        v.min(cfg.max_speed_mps)
+    } else {
+        cfg.max_speed_mps
+    }
+}
+
+/// Waiting helps a follower that is catching up; one whose stretch has not
+/// closed by `STUCK_RATE_MPS` for `STUCK_AFTER_S` (held behind a person,
+/// against the fence) is not waited for: the leader moving on moves its
+/// slot, which frees it.
+const STUCK_RATE_MPS: f64 = 0.05;
+const STUCK_AFTER_S: f64 = 1.5;
+
+/// The leader's waiting factor (0–1): 1 while every link is stretched less
+/// than `stretch_free_frac` × c, falling to 0 at `stretch_stop_frac` × c;
+/// followers stuck for `STUCK_AFTER_S` do not count.
+fn wait_cap(p: &ImpedanceParams, cfg: &ControlConfig, links: &[LinkState], stuck_s: &[f64]) -> f64 {
+    let stretch = links
+        .iter()
+        .zip(stuck_s)
+        .filter(|(_, s)| **s < STUCK_AFTER_S)
+        .map(|(l, _)| l.x_m.norm())
+        .fold(0.0, f64::max);
+    let (free, stop) = (
+        cfg.stretch_free_frac * p.separation,
+        cfg.stretch_stop_frac * p.separation,
+    );
+    (1.0 - (stretch - free) / (stop - free)).clamp(0.0, 1.0)
+}
+
 /// The leader's keep-out from its followers, as a fraction of `gap_m`.
 const LEADER_GAP_FRAC: f64 = 0.6;
 
@@ -730,6 +897,96 @@ fn end_stop(l: &LinkState, mass: f64, max_m: f64, w_rad_s: f64) -> Vector2<f64> 
     let u = l.x_m / n;
     let outward = l.v_mps.dot(&u).max(0.0);
     -u * (mass * w_rad_s * w_rad_s * (n - max_m) + 2.0 * mass * w_rad_s * outward)
+}
+
+/// A follower's velocity toward `target`, turned along the tangent of the
+/// first obstacle's keep-out circle (radius + margin of its kind + a little)
+/// that blocks the straight way, on the side the target lies: the follower
+/// goes round stands and people the leader passed, instead of pressing
+/// against them. Unchanged when the way is clear or the drone is already
+/// inside a circle (the guard pushes it out).
+fn detour(
+    cfg: &ControlConfig,
+    p: Vector2<f64>,
+    v: Vector2<f64>,
+    target: Vector2<f64>,
+    near: &[ObstacleView],
+) -> Vector2<f64> {
+    const SLACK_M: f64 = 0.05;
+    let to = target - p;
+    let len = to.norm();
+    let Some(dir) = to.try_normalize(1e-9) else {
+        return v;
+    };
+    let mut first: Option<(f64, &ObstacleView, f64)> = None;
+    for o in near {
+        let r = o.radius_m + cfg.margin_m(o.kind) + SLACK_M;
+        let d = o.pos_m - p;
+        let along = d.dot(&dir);
+        if d.norm() <= r || along <= 0.0 || along - r > len {
+            continue;
+        }
+        let across = (d - dir * along).norm();
+        if across >= r {
+            continue;
+        }
+        if first.is_none_or(|(a, _, _)| along < a) {
+            first = Some((along, o, r));
+        }
+    }
+    let Some((_, o, r)) = first else {
+        return v;
+    };
+    let d = o.pos_m - p;
+    let l = d.norm();
+    let alpha = (r / l).clamp(-1.0, 1.0).asin();
+    // The target's side of the line to the obstacle's centre.
+    let side = if d.perp(&to) >= 0.0 { 1.0 } else { -1.0 };
+    let (sa, ca) = (side * alpha).sin_cos();
+    let u = d / l;
+    let tangent = Vector2::new(u.x * ca - u.y * sa, u.x * sa + u.y * ca);
+    tangent * v.norm()
+}
+
+/// Turn the part of `v` that heads into a disc tangential (same speed),
+/// progressively within `band_m` of the disc's edge, on the side `toward`
+/// points to: a drone slides around another drone's keep-out disc instead
+/// of stopping against it.
+fn slide_around(
+    p: Vector2<f64>,
+    mut v: Vector2<f64>,
+    discs: &[Disc],
+    toward: Vector2<f64>,
+    band_m: f64,
+) -> Vector2<f64> {
+    for d in discs {
+        let r = p - d.centre_m;
+        let Some(n) = r.try_normalize(1e-9) else {
+            continue;
+        };
+        let gap = r.norm() - d.radius_m;
+        let inward = -v.dot(&n);
+        if gap >= band_m || inward <= 0.0 {
+            continue;
+        }
+        let lambda = (1.0 - gap / band_m).clamp(0.0, 1.0);
+        let mut t = Vector2::new(-n.y, n.x);
+        if t.dot(&toward) < 0.0 {
+            t = -t;
+        }
+        v += (n + t) * (inward * lambda);
+    }
+    v
+}
+
+/// The least speed a drone must keep near moving obstacles whatever its cap:
+/// that of the fastest one within d₀ of its keep-out circle (m/s), so a
+/// drone can always step out of the way of a person walking into it.
+fn guard_floor_mps(cfg: &ControlConfig, p: Vector2<f64>, near: &[ObstacleView]) -> f64 {
+    near.iter()
+        .filter(|o| (p - o.pos_m).norm() - o.radius_m - cfg.margin_m(o.kind) < cfg.d0_m)
+        .map(|o| o.vel_mps.norm())
+        .fold(0.0, f64::max)
 }
 
 /// The keep-out disc the safety stage enforces around `o` for a drone at

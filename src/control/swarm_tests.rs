@@ -335,7 +335,9 @@ fn setpoints_cancel_the_estimated_onboard_integral() {
     for (t, r) in out.targets_m.iter().zip(&out.ref_pos_m) {
         let want = r.x - dsl.per_s * integral;
         assert!((t.x - want).abs() < 1e-3, "{} vs {want}", t.x);
-        assert!((t.y - r.y).abs() < 1e-12);
+        // Sideways, only the little the references drift (the drones follow
+        // them one tick late).
+        assert!((t.y - r.y).abs() < 1e-3, "{} vs {}", t.y, r.y);
     }
     // Clipped as the onboard PID clips it: the pull never exceeds ratio × clip.
     let out = lagging_ticks(&mut ctl, 2, 48 * 30, false);

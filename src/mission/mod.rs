@@ -45,8 +45,11 @@ pub struct MissionConfig {
     pub goal_tolerance_m: f64,
     /// Cruise longer than this aborts the mission (s).
     pub cruise_timeout_s: f64,
-    /// After the leader arrives, followers get this long to reach their slots.
+    /// After the leader arrives, followers get this long to reach their
+    /// slots (s) — or `settle_link_taus` time constants of their link's
+    /// decay (2m/d) if that is longer: a soft link settles slowly.
     pub settle_timeout_s: f64,
+    pub settle_link_taus: f64,
     /// Drones count as settled within this distance of their references (m)
     pub settle_tolerance_m: f64,
     /// … and below this horizontal speed (m/s); landing starts from rest.
@@ -88,6 +91,7 @@ impl Default for MissionConfig {
             goal_tolerance_m: 0.1,
             cruise_timeout_s: 60.0,
             settle_timeout_s: 4.0,
+            settle_link_taus: 3.0,
             settle_tolerance_m: 0.15,
             settle_speed_mps: 0.1,
             hold_timeout_s: 2.0,
@@ -112,13 +116,18 @@ impl MissionConfig {
         self.takeoff_s
             + TAKEOFF_GRACE_S
             + self.cruise_timeout_s
-            + self.settle_timeout_s
+            + self
+                .settle_timeout_s
+                .max(self.settle_link_taus * MAX_LINK_TAU_S)
             + self.hold_timeout_s
             + self.land_s
             + LANDING_GRACE_S
             + 2.0
     }
 }
+
+/// The slowest link decay time 2m/d in the safe ranges (s): soft, 7 kg, 1 N·s/m.
+const MAX_LINK_TAU_S: f64 = 14.0;
 
 /// A take-off may take this much longer than its planned duration (s).
 const TAKEOFF_GRACE_S: f64 = 5.0;
@@ -201,6 +210,8 @@ pub struct Mission {
     guard: SetpointGuard,
     streaming: bool,
     batteries: Vec<BatteryWatch>,
+    /// How long the followers may take to settle (see `settle_link_taus`).
+    settle_timeout_s: f64,
     reached_at_s: Option<f64>,
     last_tick_s: Option<f64>,
 }
@@ -229,8 +240,15 @@ impl Mission {
             ..control
         };
         let n = scene.swarm.followers as usize;
-        let controller = SwarmController::new(params, n, control, v2(scene.start), scene.altitude)?
-            .with_onboard(onboard);
+        let mut controller =
+            SwarmController::new(params, n, control, v2(scene.start), scene.altitude)?
+                .with_onboard(onboard);
+        if let Some(g) = &scene.gate {
+            let mut at_start = Vec::new();
+            crate::control::obstacle_views(scene, 0.0, &mut at_start);
+            at_start.truncate(scene.obstacles.len());
+            controller = controller.with_gate(g, v2(scene.goal), &at_start)?;
+        }
         let starts_m = controller
             .start_positions(&scene.arena)
             .into_iter()
@@ -261,6 +279,13 @@ impl Mission {
             guard,
             streaming: false,
             batteries: vec![BatteryWatch::default(); n + 1],
+            settle_timeout_s: cfg
+                .settle_timeout_s
+                .max(cfg.settle_link_taus * 2.0 * params.mass / params.damping)
+                .min(
+                    cfg.settle_timeout_s
+                        .max(cfg.settle_link_taus * MAX_LINK_TAU_S),
+                ),
             reached_at_s: None,
             last_tick_s: None,
         })
@@ -536,7 +561,7 @@ impl Mission {
                         .zip(&self.out.ref_pos_m)
                         .all(|(d, t)| (d.pos_m - t).norm() < self.cfg.settle_tolerance_m)
                     && self.at_rest(tel);
-                if settled || now_s - since_s > self.cfg.settle_timeout_s {
+                if settled || now_s - since_s > self.settle_timeout_s {
                     // Bring every drone to rest where its landing will
                     // end on its reference (see `SwarmController::hold_tick`).
                     self.phase = Phase::Hold { since_s: now_s };

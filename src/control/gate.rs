@@ -1,0 +1,441 @@
+//! Gate passage: the swarm flies *through* the gate, not around it. The
+//! leader's plan gets two waypoints on the gate's centre line — an approach
+//! point before the gate, then an exit point beyond it — so it crosses the
+//! gate along its normal; and where the formation is wider than the gate
+//! leaves room for (the free width between the posts less the hard margin on
+//! each side), it folds into a block of columns, one column per `c` of free
+//! width (a single file for a narrow gate), the leader in front, before the
+//! first drone reaches the posts, and unfolds once the last one is through.
+//! The fold is driven by the leader's position along the normal, eased in
+//! and out, so slots move smoothly. Owns the passage's geometry and stage;
+//! pure (positions in, waypoints and slot offsets out).
+
+use super::config::ControlConfig;
+use super::ObstacleView;
+use crate::scene::Gate;
+use nalgebra::Vector2;
+
+/// The leader counts as at the approach point within this distance (m).
+const ARRIVE_M: f64 = 0.25;
+/// A leader outside the opening is first brought this far before the gate
+/// on its centre line (m).
+const BEFORE_M: f64 = 0.3;
+/// The approach point keeps this much more than an obstacle's keep-out (m).
+const WAYPOINT_SLACK_M: f64 = 0.05;
+/// On the centre line the leader aims this far ahead of itself (m): far
+/// enough that the approach gain (1.5/s) never slows a 1 m/s cruise.
+const LOOKAHEAD_M: f64 = 1.0;
+/// Step along the centre line when checking it is clear (m).
+const LINE_STEP_M: f64 = 0.05;
+
+/// Where the leader is in the passage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Heading for the approach point.
+    Approach,
+    /// On the centre line, through the gate to the exit point.
+    Through,
+    /// Past the exit point: the goal again.
+    Done,
+}
+
+/// A gate the swarm cannot fly through.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "gate: posts at ({:.2}, {:.2}) and ({:.2}, {:.2}) leave {clear_m:.2} m between them; a drone \
+     needs {needed_m:.2} m (the {margin_m:.2} m hard margin on each side)",
+    posts[0][0], posts[0][1], posts[1][0], posts[1][1]
+)]
+pub struct GateTooNarrow {
+    pub posts: [[f64; 2]; 2],
+    pub clear_m: f64,
+    pub needed_m: f64,
+    pub margin_m: f64,
+}
+
+/// One gate's passage for one swarm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GatePassage {
+    centre: Vector2<f64>,
+    /// Unit normal, from the start's side to the goal's.
+    normal: Vector2<f64>,
+    /// Unit vector along the posts.
+    along: Vector2<f64>,
+    /// The fold is complete this far before the gate (m, along the normal).
+    approach_m: f64,
+    /// … and held until the leader is this far past it (m).
+    hold_m: f64,
+    /// Length of each ease in and out (m).
+    ramp_m: f64,
+    /// Where the leader leaves the centre line (m past the gate).
+    exit_m: f64,
+    /// Half the free width between the posts, less the hard margin (m).
+    half_width_m: f64,
+    /// Where the approach point is (m before the gate): the fold's distance,
+    /// or closer to the gate where an obstacle stands there.
+    waypoint_m: f64,
+    /// The folded offsets, one per follower (equal to the ring when the
+    /// ring fits through).
+    folded: Vec<Vector2<f64>>,
+    stage: Stage,
+}
+
+impl GatePassage {
+    /// The passage through `gate` for a swarm going from `start` to `goal`
+    /// in the formation `ring` (offsets from the leader) of separation `c`.
+    /// None when the gate is not between them; an error when no drone fits.
+    pub fn plan(
+        gate: &Gate,
+        start: Vector2<f64>,
+        goal: Vector2<f64>,
+        ring: &[Vector2<f64>],
+        separation_m: f64,
+        cfg: &ControlConfig,
+        obstacles: &[ObstacleView],
+    ) -> Result<Option<GatePassage>, GateTooNarrow> {
+        let a = Vector2::new(gate.posts[0][0], gate.posts[0][1]);
+        let b = Vector2::new(gate.posts[1][0], gate.posts[1][1]);
+        let margin = cfg.margin_hard_m;
+        let clear = (b - a).norm() - 2.0 * gate.post_radius;
+        let width = clear - 2.0 * margin;
+        if !(width >= 0.0) {
+            return Err(GateTooNarrow {
+                posts: gate.posts,
+                clear_m: clear.max(0.0),
+                needed_m: 2.0 * margin,
+                margin_m: margin,
+            });
+        }
+        let Some(along) = (b - a).try_normalize(1e-9) else {
+            return Ok(None);
+        };
+        let centre = (a + b) * 0.5;
+        let mut normal = Vector2::new(-along.y, along.x);
+        let travel = goal - start;
+        if normal.dot(&travel) < 0.0 {
+            normal = -normal;
+        }
+        // Only a gate that lies between the start and the goal is flown.
+        let s_start = (start - centre).dot(&normal);
+        let s_goal = (goal - centre).dot(&normal);
+        if !(s_start < 0.0 && s_goal > 0.0) {
+            return Ok(None);
+        }
+        let extent = ring.iter().map(|o| o.norm()).fold(0.0, f64::max);
+        let lateral = ring.iter().map(|o| o.dot(&along).abs()).fold(0.0, f64::max);
+        let fits = lateral <= 0.5 * width;
+        let folded = if fits {
+            ring.to_vec()
+        } else {
+            column_block(ring, normal, along, width, separation_m)
+        };
+        let depth = folded
+            .iter()
+            .map(|o| (-o.dot(&normal)).max(0.0))
+            .fold(0.0, f64::max);
+        // Folded before a ring drone ahead of the leader reaches the posts;
+        // unfolded once the last row is a ring's reach past them.
+        let slack = margin + gate.post_radius;
+        let approach_m = extent + slack;
+        let hold_m = depth + extent + slack;
+        let ramp_m = extent.max(separation_m).max(0.5);
+        // The approach and exit points, on the centre line, with the line
+        // between each and the gate clear of every obstacle's keep-out
+        // circle (the gate's posts are not in the way on the line): an
+        // obstacle on the line brings the point closer to the gate.
+        let clear = |d: f64| {
+            let q = centre + normal * d;
+            obstacles.iter().all(|o| {
+                (q - o.pos_m).norm() >= o.radius_m + cfg.margin_m(o.kind) + WAYPOINT_SLACK_M
+            })
+        };
+        let reach = |want: f64, dir: f64| {
+            let mut d = 0.0;
+            while d + LINE_STEP_M <= want && clear(dir * (d + LINE_STEP_M)) {
+                d += LINE_STEP_M;
+            }
+            if d + LINE_STEP_M > want && clear(dir * want) {
+                want
+            } else {
+                d
+            }
+        };
+        let waypoint_m = reach(approach_m.min(-s_start).max(0.0), -1.0);
+        let exit_m = reach(hold_m.min(s_goal - 0.05).max(0.0), 1.0);
+        Ok(Some(GatePassage {
+            centre,
+            normal,
+            along,
+            approach_m,
+            hold_m,
+            ramp_m,
+            exit_m,
+            waypoint_m,
+            half_width_m: 0.5 * width,
+            folded,
+            stage: Stage::Approach,
+        }))
+    }
+
+    pub fn stage(&self) -> Stage {
+        self.stage
+    }
+
+    /// The posts' centre line: centre and unit normal (start → goal side).
+    pub fn centre_line(&self) -> (Vector2<f64>, Vector2<f64>) {
+        (self.centre, self.normal)
+    }
+
+    /// How far past the gate `p` is along the normal (m, negative before it).
+    pub fn progress_m(&self, p: Vector2<f64>) -> f64 {
+        (p - self.centre).dot(&self.normal)
+    }
+
+    /// The leader's waypoint this tick (None: fly to the goal). Advances the
+    /// stage as the leader reaches each point.
+    pub fn waypoint(&mut self, leader: Vector2<f64>) -> Option<Vector2<f64>> {
+        let s = self.progress_m(leader);
+        let approach = self.centre - self.normal * self.waypoint_m;
+        if self.stage == Stage::Approach
+            && ((leader - approach).norm() < ARRIVE_M || s >= -self.waypoint_m)
+        {
+            self.stage = Stage::Through;
+        }
+        if self.stage == Stage::Through && s >= self.exit_m - 0.05 {
+            self.stage = Stage::Done;
+        }
+        match self.stage {
+            Stage::Approach => Some(approach),
+            Stage::Through => {
+                // Not yet across and outside the opening: first onto the
+                // centre line just before the gate, so the crossing is
+                // between the posts.
+                let lateral = (leader - self.centre).dot(&self.along).abs();
+                if s < 0.0 && lateral > self.half_width_m {
+                    return Some(
+                        self.centre - self.normal * BEFORE_M.min(self.waypoint_m.max(0.0)),
+                    );
+                }
+                let ahead = (s.max(-self.waypoint_m) + LOOKAHEAD_M).min(self.exit_m);
+                Some(self.centre + self.normal * ahead)
+            }
+            Stage::Done => None,
+        }
+    }
+
+    /// Where a drone at `p` heading for `target` must aim so that it crosses
+    /// the gate's line between the posts: unchanged once it is across, or
+    /// when its way already crosses inside the opening; otherwise the mouth
+    /// of the gate, just before it, on the drone's side of the centre line.
+    pub fn through(&self, p: Vector2<f64>, target: Vector2<f64>) -> Vector2<f64> {
+        let (sp, st) = (self.progress_m(p), self.progress_m(target));
+        if sp >= 0.0 || st < -BEFORE_M {
+            return target;
+        }
+        // Where the straight way crosses the line s = 0.
+        let u = (-sp / (st - sp)).clamp(0.0, 1.0);
+        let at = p + (target - p) * u;
+        let lateral = (at - self.centre).dot(&self.along);
+        if st >= 0.0 && lateral.abs() <= self.half_width_m {
+            return target;
+        }
+        let lp = (p - self.centre).dot(&self.along);
+        let keep = lp.clamp(-0.5 * self.half_width_m, 0.5 * self.half_width_m);
+        if sp > -BEFORE_M && (lp.abs() <= self.half_width_m) {
+            // In the mouth already: straight through.
+            return self.centre + self.along * keep + self.normal * BEFORE_M;
+        }
+        self.centre + self.along * keep - self.normal * BEFORE_M
+    }
+
+    /// How folded the formation is with the leader at `leader` (0: the ring,
+    /// 1: the column block), eased in and out.
+    pub fn fold(&self, leader: Vector2<f64>) -> f64 {
+        let s = self.progress_m(leader);
+        let rise = (s + self.approach_m + self.ramp_m) / self.ramp_m;
+        let fall = (self.hold_m + self.ramp_m - s) / self.ramp_m;
+        smoothstep(rise.min(fall))
+    }
+
+    /// Follower offsets for a fold `sigma` between `ring` and the column
+    /// block, into `out`.
+    pub fn offsets(&self, ring: &[Vector2<f64>], sigma: f64, out: &mut Vec<Vector2<f64>>) {
+        out.clear();
+        let s = sigma.clamp(0.0, 1.0);
+        out.extend(
+            ring.iter()
+                .zip(&self.folded)
+                .map(|(r, f)| r * (1.0 - s) + f * s),
+        );
+    }
+
+    /// The folded offsets (for tests and plots).
+    pub fn folded(&self) -> &[Vector2<f64>] {
+        &self.folded
+    }
+
+    /// Unit vector along the posts.
+    pub fn along(&self) -> Vector2<f64> {
+        self.along
+    }
+}
+
+/// 0 below 0, 1 above 1, smooth (C¹) between.
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// Followers in rows behind the leader along −`normal`, `lanes` across
+/// (as many columns `c` apart as `width` holds, at least one), rows `c`
+/// apart. Followers keep their order: the ring's front-most slots take the
+/// first rows, and within a row the order along the posts, so no two
+/// followers' slots cross as the formation folds.
+fn column_block(
+    ring: &[Vector2<f64>],
+    normal: Vector2<f64>,
+    along: Vector2<f64>,
+    width: f64,
+    c: f64,
+) -> Vec<Vector2<f64>> {
+    let n = ring.len();
+    let lanes = ((width / c).floor() as usize + 1).clamp(1, n.max(1));
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| {
+        ring[j]
+            .dot(&normal)
+            .total_cmp(&ring[i].dot(&normal))
+            .then(ring[i].dot(&along).total_cmp(&ring[j].dot(&along)))
+    });
+    let mut out = vec![Vector2::zeros(); n];
+    for (row, chunk) in order.chunks(lanes).enumerate() {
+        let mut chunk = chunk.to_vec();
+        chunk.sort_by(|&i, &j| ring[i].dot(&along).total_cmp(&ring[j].dot(&along)));
+        let k = chunk.len();
+        for (lane, &i) in chunk.iter().enumerate() {
+            let lat = (lane as f64 - (k as f64 - 1.0) / 2.0) * c;
+            out[i] = -normal * (c * (row + 1) as f64) + along * lat;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::formation::slot_offsets;
+
+    fn gate(w: f64) -> Gate {
+        Gate {
+            posts: [[0.0, w / 2.0], [0.0, -w / 2.0]],
+            post_radius: 0.05,
+        }
+    }
+
+    #[test]
+    fn a_wide_ring_folds_into_columns_that_fit_the_gate() {
+        let cfg = ControlConfig::default();
+        let mut ring = Vec::new();
+        slot_offsets(4, 0.75, &mut ring);
+        let p = GatePassage::plan(
+            &gate(1.6),
+            Vector2::new(-2.5, 0.0),
+            Vector2::new(2.5, 0.0),
+            &ring,
+            0.75,
+            &cfg,
+            &[],
+        )
+        .unwrap()
+        .unwrap();
+        // 1.6 − 0.1 − 0.3 = 1.2 m free: two columns 0.75 apart.
+        let room = 0.5 * (1.6 - 0.1 - 2.0 * cfg.margin_hard_m);
+        for o in p.folded() {
+            assert!(o.y.abs() <= room + 1e-9, "{o:?}");
+            assert!(o.x < 0.0, "behind the leader: {o:?}");
+        }
+        let mut all = vec![Vector2::zeros()];
+        all.extend(p.folded().iter().copied());
+        for i in 0..all.len() {
+            for j in 0..i {
+                assert!((all[i] - all[j]).norm() >= 0.75 - 1e-9);
+            }
+        }
+        // Ring far before, column at the gate, ring again far after.
+        assert_eq!(p.fold(Vector2::new(-3.0, 0.0)), 0.0);
+        assert_eq!(p.fold(Vector2::new(-p.approach_m, 0.0)), 1.0);
+        assert_eq!(p.fold(Vector2::new(p.hold_m, 0.0)), 1.0);
+        assert_eq!(p.fold(Vector2::new(p.hold_m + p.ramp_m, 0.0)), 0.0);
+    }
+
+    #[test]
+    fn a_narrow_gate_is_a_single_file_and_a_closed_one_an_error() {
+        let cfg = ControlConfig::default();
+        let mut ring = Vec::new();
+        slot_offsets(3, 0.4, &mut ring);
+        let p = GatePassage::plan(
+            &gate(0.5),
+            Vector2::new(-2.0, 0.3),
+            Vector2::new(2.0, -0.3),
+            &ring,
+            0.4,
+            &cfg,
+            &[],
+        )
+        .unwrap()
+        .unwrap();
+        for (k, o) in p.folded().iter().enumerate() {
+            assert!(o.y.abs() < 1e-9, "single file: {o:?}");
+            assert!(o.x < -0.39, "{k}: {o:?}");
+        }
+        let e = GatePassage::plan(
+            &gate(0.35),
+            Vector2::new(-2.0, 0.0),
+            Vector2::new(2.0, 0.0),
+            &ring,
+            0.4,
+            &cfg,
+            &[],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("leave 0.25 m"), "{e}");
+    }
+
+    #[test]
+    fn the_leader_is_led_along_the_normal_through_the_centre() {
+        let cfg = ControlConfig::default();
+        let mut ring = Vec::new();
+        slot_offsets(2, 0.3, &mut ring);
+        let mut p = GatePassage::plan(
+            &gate(1.4),
+            Vector2::new(-2.0, 1.0),
+            Vector2::new(2.0, 1.0),
+            &ring,
+            0.3,
+            &cfg,
+            &[],
+        )
+        .unwrap()
+        .unwrap();
+        let w = p.waypoint(Vector2::new(-2.0, 1.0)).unwrap();
+        assert!(w.y.abs() < 1e-12 && w.x < 0.0, "the approach point: {w:?}");
+        assert_eq!(p.stage(), Stage::Approach);
+        let w = p.waypoint(Vector2::new(-p.waypoint_m, 0.05)).unwrap();
+        assert_eq!(p.stage(), Stage::Through);
+        assert!(w.y.abs() < 1e-12 && w.x > 0.0, "{w:?}");
+        assert_eq!(p.waypoint(Vector2::new(p.exit_m, 0.0)), None);
+        assert_eq!(p.stage(), Stage::Done);
+        // A gate behind the start is not flown.
+        assert!(GatePassage::plan(
+            &gate(1.4),
+            Vector2::new(1.0, 0.0),
+            Vector2::new(2.0, 0.0),
+            &ring,
+            0.3,
+            &cfg,
+            &[]
+        )
+        .unwrap()
+        .is_none());
+    }
+}
