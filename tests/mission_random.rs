@@ -13,7 +13,8 @@
 //! every flight with `MISSION_DUMP_ALL=1`). Also reported, not asserted: how
 //! far the furthest follower was from its slot when the swarm landed.
 
-use impedancegpt::control::formation;
+use impedancegpt::control::ControlConfig;
+use impedancegpt::params::ObstacleKind;
 use impedancegpt::describe;
 use impedancegpt::flight::{fly, Flight, FlightConfig};
 use impedancegpt::params::ImpedanceParams;
@@ -84,27 +85,70 @@ struct Run {
     flight: Flight,
     excursion_m: f64,
     off_slot_m: f64,
+    /// Landing slots that were not clear (outside the fence, on an obstacle).
+    blocked_slots: usize,
 }
 
-/// How far the furthest follower was from its formation slot (leader + slot
-/// offset) at the last airborne sample of the leader before touchdown.
-fn off_slot_at_landing_m(params: &ImpedanceParams, f: &Flight) -> f64 {
+/// How far the furthest follower was from its formation slot (the slot the
+/// mission recorded, leader + offset, at the last cruising sample) where it
+/// touched down, over the slots that were clear there: inside the geofence and
+/// clear of every obstacle's surface by 0.3 m (a person) or the hard margin
+/// (a stand, a post). Slots that were not clear are counted apart. Measured
+/// from the trajectory and the scene alone.
+fn off_slot_at_landing_m(scene: &Scene, f: &Flight) -> (f64, usize) {
+    let cfg = ControlConfig::default();
     let samples = &f.outcome.trajectory.samples;
-    let Some(leader) = samples.first() else {
-        return 0.0;
-    };
-    let Some(k) = leader.iter().rposition(|s| s.pos_m[2] > 0.5) else {
-        return 0.0;
-    };
-    let mut slots = Vec::new();
-    formation::slot_offsets(samples.len() - 1, params.separation, &mut slots);
-    let l = leader[k].pos_m;
-    samples[1..]
+    let Some(k) = samples
         .iter()
-        .zip(&slots)
-        .filter_map(|(s, o)| s.get(k).map(|s| (s.pos_m, o)))
-        .map(|(p, o)| ((p[0] - l[0] - o.x).powi(2) + (p[1] - l[1] - o.y).powi(2)).sqrt())
-        .fold(0.0, f64::max)
+        .skip(1)
+        .filter_map(|d| d.iter().rposition(|s| s.slot_m.is_some()))
+        .min()
+    else {
+        return (0.0, 0);
+    };
+    let Some(t) = samples[0].get(k).map(|s| s.t_s) else {
+        return (0.0, 0);
+    };
+    let m = cfg.geofence_margin_m;
+    let a = &scene.arena;
+    let inside = |p: [f64; 2]| {
+        (0..2).all(|i| p[i] >= a.min[i] + m - 1e-9 && p[i] <= a.max[i] - m + 1e-9)
+    };
+    let mut bodies: Vec<([f64; 2], f64, f64)> = (0..scene.obstacles.len())
+        .map(|i| {
+            let o = &scene.obstacles[i];
+            let p = scene.obstacle_at(i, t);
+            let need = match o.kind {
+                ObstacleKind::Soft => 0.3,
+                ObstacleKind::Hard => cfg.margin_hard_m,
+            };
+            ([p.x, p.y], o.radius, need)
+        })
+        .collect();
+    if let Some(g) = &scene.gate {
+        for p in g.posts {
+            bodies.push((p, g.post_radius, cfg.margin_hard_m));
+        }
+    }
+    let clear = |p: [f64; 2]| {
+        bodies
+            .iter()
+            .all(|(c, r, need)| (p[0] - c[0]).hypot(p[1] - c[1]) - r >= *need)
+    };
+    let (mut worst, mut blocked) = (0.0f64, 0);
+    for d in &samples[1..] {
+        let Some(slot) = d.get(k).and_then(|s| s.slot_m) else {
+            continue;
+        };
+        // Where it touched down: its last sample.
+        let Some(s) = d.last() else { continue };
+        if inside(slot) && clear(slot) {
+            worst = worst.max((s.pos_m[0] - slot[0]).hypot(s.pos_m[1] - slot[1]));
+        } else {
+            blocked += 1;
+        }
+    }
+    (worst, blocked)
 }
 
 fn dump(dir: &str, r: &Run) {
@@ -163,7 +207,7 @@ fn random_missions_with_retrieved_parameters_succeed() {
             };
             let flight = fly(&scene, params, &cfg).expect("the mission sets up");
             let excursion_m = arena_excursion_m(&scene, &flight);
-            let off_slot_m = off_slot_at_landing_m(&params, &flight);
+            let (off_slot_m, blocked_slots) = off_slot_at_landing_m(&scene, &flight);
             Run {
                 name: format!("{}-n{}", scene.name, scene.swarm.followers),
                 scene,
@@ -171,6 +215,7 @@ fn random_missions_with_retrieved_parameters_succeed() {
                 flight,
                 excursion_m,
                 off_slot_m,
+                blocked_slots,
             }
         })
         .collect();
@@ -234,12 +279,19 @@ fn random_missions_with_retrieved_parameters_succeed() {
     );
     let apart = |m: f64| runs.iter().filter(|r| r.off_slot_m > m).count();
     eprintln!(
-        "  follower furthest from its slot at landing: {}; flights that landed with a follower \
+        "  follower furthest from its (clear) slot at landing: {}; flights that landed with a follower \
          off its slot by > 0.3 m: {}, > 1 m: {}, > 2 m: {}",
         show(max_of(&runs, |r| Some(r.off_slot_m)), "m"),
         apart(0.3),
         apart(1.0),
         apart(2.0),
+    );
+    eprintln!(
+        "  landing slots not clear (outside the fence or on an obstacle): {} in {} flights; \
+         flights with a clear slot missed by > 0.15 m: {}",
+        runs.iter().map(|r| r.blocked_slots).sum::<usize>(),
+        runs.iter().filter(|r| r.blocked_slots > 0).count(),
+        apart(0.15),
     );
     let mut by_scenario: HashMap<&str, usize> = HashMap::new();
     for r in &runs {

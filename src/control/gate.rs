@@ -139,6 +139,9 @@ impl GatePassage {
         let approach_m = extent + slack;
         let hold_m = depth + extent + slack;
         let ramp_m = extent.max(separation_m).max(0.5);
+        // Re-formed by the time the leader reaches a goal close past the
+        // gate (the swarm lands in its ring, not in the column).
+        let hold_m = hold_m.min((s_goal - ramp_m).max(0.0));
         // The approach and exit points, on the centre line, with the line
         // between each and the gate clear of every obstacle's keep-out
         // circle (the gate's posts are not in the way on the line): an
@@ -229,8 +232,21 @@ impl GatePassage {
     /// of the gate, just before it, on the drone's side of the centre line.
     pub fn through(&self, p: Vector2<f64>, target: Vector2<f64>) -> Vector2<f64> {
         let (sp, st) = (self.progress_m(p), self.progress_m(target));
-        if sp >= 0.0 || st < -BEFORE_M {
+        if sp >= BEFORE_M || st < -BEFORE_M {
             return target;
+        }
+        let lp = (p - self.centre).dot(&self.along);
+        let keep = lp.clamp(-0.5 * self.half_width_m, 0.5 * self.half_width_m);
+        let in_mouth = sp > -BEFORE_M && lp.abs() <= self.half_width_m;
+        if sp >= 0.0 {
+            // Just across: on out of the mouth first, clear of the posts'
+            // keep-outs, before turning toward the target (no dithering on
+            // the line beside a post).
+            return if in_mouth {
+                self.centre + self.along * keep + self.normal * BEFORE_M
+            } else {
+                target
+            };
         }
         // Where the straight way crosses the line s = 0.
         let u = (-sp / (st - sp)).clamp(0.0, 1.0);
@@ -239,9 +255,7 @@ impl GatePassage {
         if st >= 0.0 && lateral.abs() <= self.half_width_m {
             return target;
         }
-        let lp = (p - self.centre).dot(&self.along);
-        let keep = lp.clamp(-0.5 * self.half_width_m, 0.5 * self.half_width_m);
-        if sp > -BEFORE_M && (lp.abs() <= self.half_width_m) {
+        if in_mouth {
             // In the mouth already: straight through.
             return self.centre + self.along * keep + self.normal * BEFORE_M;
         }

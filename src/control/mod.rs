@@ -102,6 +102,7 @@ pub mod gate;
 pub mod impedance;
 pub mod nav;
 pub mod obstacle_link;
+pub mod placement;
 pub mod safety;
 mod swarm;
 
@@ -157,7 +158,9 @@ pub struct TickOutput {
     pub ref_vel_mps: Vec<Vector3<f64>>,
     /// Current obstacle-link deflection of each target (m); 0 for the leader.
     pub deflection_m: Vec<f64>,
-    /// Impedance-link stretch |Δx| of each follower (m); 0 for the leader.
+    /// How far each follower's reference is from its slot beyond its
+    /// obstacle deflection (m): the link's trail plus what holds it back;
+    /// 0 for the leader.
     pub stretch_m: Vec<f64>,
     /// The leader's stall detector has it escaping a local minimum.
     pub stalled: bool,
@@ -177,6 +180,8 @@ pub enum ControlError {
     NotFinite { what: &'static str, value: f64 },
     #[error(transparent)]
     Gate(#[from] gate::GateTooNarrow),
+    #[error(transparent)]
+    Ground(#[from] placement::GroundError),
 }
 
 /// The scene's obstacles at time `t_s`, with their velocities along their

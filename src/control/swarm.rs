@@ -9,6 +9,7 @@ use super::formation;
 use super::gate::GatePassage;
 use super::impedance::{LinkModel, LinkParams, LinkState};
 use super::obstacle_link::{Deflection, Demand, ObstacleLinks};
+use super::placement;
 use super::safety::{self, Disc, Fence};
 use super::{ControlError, ObstacleView, TickInput, TickOutput};
 use crate::geometry::Grid;
@@ -41,9 +42,16 @@ pub struct SwarmController {
     slot_vel: Vec<Vector2<f64>>,
     slots_prev: Vec<Vector2<f64>>,
     gate: Option<GatePassage>,
-    /// Per follower: its link stretch last tick (m) and how long it has
-    /// been stretched beyond the free stretch without closing in (s).
-    stretch_prev: Vec<f64>,
+    placement: placement::Placement,
+    /// Per follower: how far its reference is from where its link puts it
+    /// (m, beyond the deflection), where it was when it last moved on, and
+    /// how long it has lagged beyond the free stretch held still (s).
+    lag_m: Vec<f64>,
+    stuck_anchor_m: Vec<Vector2<f64>>,
+    /// … its smallest lag while the leader waited, and for how long the
+    /// leader has waited without it shrinking (s).
+    stuck_best_m: Vec<f64>,
+    waited_s: Vec<f64>,
     stuck_s: Vec<f64>,
     sep_m: f64,
     /// The smallest distance the safety stage keeps between references.
@@ -155,7 +163,11 @@ impl SwarmController {
             slot_vel: vec![Vector2::zeros(); followers],
             slots_prev: slots.clone(),
             gate: None,
-            stretch_prev: vec![0.0; followers],
+            placement: placement::Placement::AS_IS,
+            lag_m: vec![0.0; followers],
+            stuck_anchor_m: vec![Vector2::zeros(); followers],
+            stuck_best_m: vec![f64::INFINITY; followers],
+            waited_s: vec![0.0; followers],
             stuck_s: vec![0.0; followers],
             slots,
             sep_m,
@@ -195,6 +207,41 @@ impl SwarmController {
     /// The onboard integral modelled.
     pub fn onboard(&self) -> OnboardIntegral {
         self.onboard
+    }
+
+    /// Stand the formation on clear ground (see `control::placement`): the
+    /// start and goal checked against the obstacles, the ring turned (or
+    /// shrunk) so every take-off slot — and where it can, every landing
+    /// slot — is clear. Call before [`SwarmController::with_gate`].
+    pub fn with_clear_ground(
+        mut self,
+        ground: &placement::Ground,
+    ) -> Result<Self, ControlError> {
+        let pl = placement::place(
+            &self.cfg,
+            ground,
+            &self.ring,
+            self.params.separation,
+            self.gap_m,
+        )?;
+        if pl != placement::Placement::AS_IS {
+            self.ring = pl.apply(&self.ring);
+            self.slots = self.ring.clone();
+            self.slots_prev = self.ring.clone();
+            for (r, o) in self.followers.iter_mut().zip(&self.ring) {
+                r.p = self.leader_start_m + o;
+            }
+            self.setpoints.truncate(1);
+            let start = self.leader_start_m;
+            self.setpoints.extend(self.ring.iter().map(|o| start + o));
+        }
+        self.placement = pl;
+        Ok(self)
+    }
+
+    /// How the ring was turned and scaled for clear ground.
+    pub fn placement(&self) -> placement::Placement {
+        self.placement
     }
 
     /// Fly through `gate` on the way to `goal` (see `control::gate`): the
@@ -356,11 +403,9 @@ impl SwarmController {
                 p,
                 v: Vector2::zeros(),
             };
-            self.links[i] = LinkState {
-                x_m: p - slot,
-                v_mps: Vector2::zeros(),
-            };
-            self.links[i].saturate(self.cfg.max_stretch_m);
+            self.links[i] = LinkState::default();
+            self.lag_m[i] = (p - slot).norm();
+            self.stuck_anchor_m[i] = p;
         }
         self.setpoints.clear();
         self.setpoints.push(self.leader.p);
@@ -446,23 +491,38 @@ impl SwarmController {
         }
     }
 
-    /// Update how long each stretched follower has failed to close in.
+    /// Update how long each lagging follower has been stuck: its reference
+    /// has not got `STUCK_MOVE_M` away from where it was when it last did
+    /// (pinned behind an obstacle, against the fence), or, while the leader
+    /// waits for it, its lag has not shrunk by `STUCK_MOVE_M` (dithering
+    /// between two keep-outs). A follower that moves but loses ground while
+    /// the leader flies on (slowed near a person) is not stuck: the leader
+    /// slows and waits for it.
     fn watch_stuck(&mut self, dt: f64) {
         let free = self.cfg.stretch_free_frac * self.params.separation;
-        for ((l, prev), stuck) in self
-            .links
-            .iter()
-            .zip(&mut self.stretch_prev)
-            .zip(&mut self.stuck_s)
-        {
-            let s = l.x_m.norm();
-            let closing = (*prev - s) / dt;
-            if s > free && closing < STUCK_RATE_MPS {
-                *stuck += dt;
-            } else {
-                *stuck = 0.0;
+        let leader_waits = self.leader.v.norm() < 0.05;
+        for i in 0..self.followers.len() {
+            let (lag, p) = (self.lag_m[i], self.followers[i].p);
+            if lag <= free {
+                self.stuck_anchor_m[i] = p;
+                self.stuck_best_m[i] = lag;
+                self.stuck_s[i] = 0.0;
+                self.waited_s[i] = 0.0;
+                continue;
             }
-            *prev = s;
+            if (p - self.stuck_anchor_m[i]).norm() > STUCK_MOVE_M {
+                self.stuck_anchor_m[i] = p;
+                self.stuck_s[i] = 0.0;
+            } else {
+                self.stuck_s[i] += dt;
+            }
+            if !leader_waits || lag < self.stuck_best_m[i] - STUCK_MOVE_M {
+                self.stuck_best_m[i] = lag;
+                self.waited_s[i] = 0.0;
+            } else {
+                self.waited_s[i] += dt;
+            }
+            self.stuck_s[i] = self.stuck_s[i].max(self.waited_s[i]);
         }
     }
 
@@ -490,7 +550,7 @@ impl SwarmController {
         let prev = self.leader;
         self.watch_stuck(dt);
 
-        let cap = wait_cap(&self.params, &cfg, &self.links, &self.stuck_s)
+        let cap = wait_cap(&self.params, &cfg, &self.lag_m, &self.stuck_s)
             * apf::soft_speed_cap(
                 &cfg,
                 prev.p,
@@ -543,27 +603,26 @@ impl SwarmController {
     }
 
     /// Move follower `i`'s reference (returned, committed after all moved).
+    ///
+    /// The link is the paper's ODE driven by the leader's motion alone
+    /// (F·v, plus the end stop): its offset is where the follower should be
+    /// relative to its slot, and the constraints never write into it. The
+    /// reference tracks slot + link + obstacle deflection — the target's own
+    /// velocity plus `goal_gain_per_s` × the way still to go — around
+    /// obstacles and other drones, so a follower held back by a person
+    /// rejoins as soon as it is free rather than at the soft link's pace.
     fn step_follower(
         &mut self,
         i: usize,
         inp: &TickInput,
         fence: &Fence,
-        leader_prev_m: Vector2<f64>,
+        _leader_prev_m: Vector2<f64>,
         dt: f64,
     ) -> Ref {
         let cfg = self.cfg;
         let prev = self.followers[i];
-        let slot_prev = self.slots_prev.get(i).copied().unwrap_or(self.slots[i]);
         let slot = self.slots[i];
         self.gather(inp.obstacles, prev.p);
-        // The link offset is whatever separates the reference from its slot
-        // and deflection (so the leash and last tick's constraints count).
-        let defl_prev = self.deflections[i].offset_m();
-        // (Last tick's slot: the slot's own motion, like the leader's, carries
-        // the reference along; the link answers only the leader's drag.)
-        // A slot outside the geofence (a small room, a long column) is aimed
-        // at where the fence lets the follower be.
-        self.links[i].x_m = prev.p - fence.clamp(leader_prev_m + slot_prev) - defl_prev;
         let mut demand = Demand::default();
         for o in &self.near {
             self.obstacle_links.add_demand(prev.p, o, &mut demand);
@@ -582,25 +641,29 @@ impl SwarmController {
         let defl = self.deflections[i];
         let slot_m = fence.clamp(self.leader.p + slot);
         let free = slot_m + self.links[i].x_m + defl.offset_m();
+        let v_slot = v_leader + self.slot_vel.get(i).copied().unwrap_or_default();
+        let v_free = v_slot + self.links[i].v_mps + defl.rate_mps();
 
-        // Around an obstacle that stands between the follower and its target,
-        // not into it: the follower plans its own way round.
         // Through the gate, not round a post: a follower whose way crosses
         // the gate's line outside the opening aims at its mouth first.
         let aim = self.gate.as_ref().map_or(free, |g| g.through(prev.p, free));
+        let v_track = v_free + (free - prev.p) * cfg.goal_gain_per_s;
         let v_aim = if aim == free {
-            (free - prev.p) / dt
+            v_track
         } else {
-            (aim - prev.p).try_normalize(1e-9).unwrap_or_default() * ((free - prev.p) / dt).norm()
+            (aim - prev.p).try_normalize(1e-9).unwrap_or_default() * v_track.norm()
         };
-        let mut v =
-            detour(&cfg, prev.p, v_aim, aim, &self.near) + self.separation_push(i + 1, prev.p);
-        let omega = (self.params.stiffness / self.params.mass).sqrt();
-        let v_slot = v_leader + self.slot_vel.get(i).copied().unwrap_or_default();
-        // The link rejoins at its own pace: ω·|Δx| (at least ω·rejoin_m).
-        let stretch = self.links[i].x_m.norm().max(cfg.rejoin_m);
-        let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.follower_max_speed_mps, &self.near)
-            .min(v_slot.norm() + omega * stretch);
+        // Around an obstacle that stands between the follower and its target,
+        // not into it: the follower plans its own way round.
+        let mut v = detour(
+            &cfg,
+            prev.p,
+            v_aim,
+            aim,
+            &self.near,
+            &self.discs[n_obstacle_discs..],
+        ) + self.separation_push(i + 1, prev.p);
+        let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.follower_max_speed_mps, &self.near);
         v = cap_norm(v, cap);
         v = prev.v + cap_norm(v - prev.v, 1.5 * cfg.max_accel_mps2 * dt);
         v = apf::guard_velocity(&cfg, prev.p, v, &self.near);
@@ -629,21 +692,9 @@ impl SwarmController {
             &self.discs,
             fence,
         );
-
-        // What the constraints changed goes back into the link: the offset
-        // takes the new position, and the velocity into the constraint is
-        // removed (an inelastic stop), so a blocked follower stretches its
-        // link and rejoins with the link's own dynamics.
-        let corr = p - free;
-        let link = &mut self.links[i];
-        link.x_m += corr;
-        if let Some(n) = corr.try_normalize(1e-12) {
-            let v_abs = v_leader + link.v_mps + defl.rate_mps();
-            let into = v_abs.dot(&n);
-            if into < 0.0 {
-                link.v_mps -= n * into;
-            }
-        }
+        // How far the reference is from where its link puts it, beyond the
+        // deflection around obstacles: what the leader waits for.
+        self.lag_m[i] = (p - slot_m - defl.offset_m()).norm();
         Ref {
             p,
             v: (p - prev.p) / dt,
@@ -820,7 +871,7 @@ impl SwarmController {
         let all = std::iter::once((&self.leader, None)).chain(
             self.followers
                 .iter()
-                .zip(self.links.iter().zip(&self.deflections))
+                .zip(self.lag_m.iter().zip(&self.deflections))
                 .map(|(r, ld)| (r, Some(ld))),
         );
         for (i, (r, ld)) in all.enumerate() {
@@ -829,7 +880,7 @@ impl SwarmController {
             out.ref_pos_m.push(Vector3::new(r.p.x, r.p.y, z));
             out.ref_vel_mps.push(Vector3::new(r.v.x, r.v.y, 0.0));
             let (defl, stretch) =
-                ld.map_or((0.0, 0.0), |(l, d)| (d.offset_m().norm(), l.x_m.norm()));
+                ld.map_or((0.0, 0.0), |(l, d)| (d.offset_m().norm(), *l));
             out.deflection_m.push(defl);
             out.stretch_m.push(stretch);
         }
@@ -859,22 +910,22 @@ pub fn cruise_speed_mps(p: &ImpedanceParams, cfg: &ControlConfig) -> f64 {
     }
 }
 
-/// Waiting helps a follower that is catching up; one whose stretch has not
-/// closed by `STUCK_RATE_MPS` for `STUCK_AFTER_S` (held behind a person,
-/// against the fence) is not waited for: the leader moving on moves its
-/// slot, which frees it.
-const STUCK_RATE_MPS: f64 = 0.05;
+/// Waiting helps a follower that is catching up; one held still for
+/// `STUCK_AFTER_S` (see `watch_stuck`: behind a person, against the fence)
+/// is not waited for: the leader moving on moves its slot, which frees it.
 const STUCK_AFTER_S: f64 = 1.5;
+/// … that is, less than 0.05 m/s on average over that time (m).
+const STUCK_MOVE_M: f64 = 0.05 * STUCK_AFTER_S;
 
 /// The leader's waiting factor (0–1): 1 while every link is stretched less
 /// than `stretch_free_frac` × c, falling to 0 at `stretch_stop_frac` × c;
 /// followers stuck for `STUCK_AFTER_S` do not count.
-fn wait_cap(p: &ImpedanceParams, cfg: &ControlConfig, links: &[LinkState], stuck_s: &[f64]) -> f64 {
-    let stretch = links
+fn wait_cap(p: &ImpedanceParams, cfg: &ControlConfig, lags_m: &[f64], stuck_s: &[f64]) -> f64 {
+    let stretch = lags_m
         .iter()
         .zip(stuck_s)
         .filter(|(_, s)| **s < STUCK_AFTER_S)
-        .map(|(l, _)| l.x_m.norm())
+        .map(|(l, _)| *l)
         .fold(0.0, f64::max);
     let (free, stop) = (
         cfg.stretch_free_frac * p.separation,
@@ -900,52 +951,72 @@ fn end_stop(l: &LinkState, mass: f64, max_m: f64, w_rad_s: f64) -> Vector2<f64> 
 }
 
 /// A follower's velocity toward `target`, turned along the tangent of the
-/// first obstacle's keep-out circle (radius + margin of its kind + a little)
-/// that blocks the straight way, on the side the target lies: the follower
-/// goes round stands and people the leader passed, instead of pressing
-/// against them. Unchanged when the way is clear or the drone is already
-/// inside a circle (the guard pushes it out).
+/// first circle that blocks the straight way: an obstacle's keep-out (radius
+/// + margin of its kind + a little) or another drone's disc (`drones`, grown
+/// by the same little). It goes round on the side the target lies, unless
+/// that side's tangent runs straight into another circle (squeezed between
+/// a post and a parked drone): then the other way. The follower goes round
+/// stands, people and drones the leader passed instead of pressing against
+/// them. Unchanged when the way is clear or the drone is already inside the
+/// circle (the guard and the slide push it out).
 fn detour(
     cfg: &ControlConfig,
     p: Vector2<f64>,
     v: Vector2<f64>,
     target: Vector2<f64>,
     near: &[ObstacleView],
+    drones: &[Disc],
 ) -> Vector2<f64> {
     const SLACK_M: f64 = 0.05;
+    let circles = near
+        .iter()
+        .map(|o| (o.pos_m, o.radius_m + cfg.margin_m(o.kind) + SLACK_M))
+        .chain(drones.iter().map(|d| (d.centre_m, d.radius_m + SLACK_M)));
     let to = target - p;
     let len = to.norm();
     let Some(dir) = to.try_normalize(1e-9) else {
         return v;
     };
-    let mut first: Option<(f64, &ObstacleView, f64)> = None;
-    for o in near {
-        let r = o.radius_m + cfg.margin_m(o.kind) + SLACK_M;
-        let d = o.pos_m - p;
-        let along = d.dot(&dir);
-        if d.norm() <= r || along <= 0.0 || along - r > len {
-            continue;
+    // The first circle the ray p + t·dir (0 < t ≤ len) enters, if any.
+    let first_hit = |dir: Vector2<f64>, len: f64, skip: Option<usize>| {
+        let mut first: Option<(f64, usize, Vector2<f64>, f64)> = None;
+        for (k, (c, r)) in circles.clone().enumerate() {
+            if Some(k) == skip {
+                continue;
+            }
+            let d = c - p;
+            let along = d.dot(&dir);
+            if d.norm() <= r || along <= 0.0 || along - r > len {
+                continue;
+            }
+            if (d - dir * along).norm() >= r {
+                continue;
+            }
+            if first.is_none_or(|(a, ..)| along < a) {
+                first = Some((along, k, c, r));
+            }
         }
-        let across = (d - dir * along).norm();
-        if across >= r {
-            continue;
-        }
-        if first.is_none_or(|(a, _, _)| along < a) {
-            first = Some((along, o, r));
-        }
-    }
-    let Some((_, o, r)) = first else {
+        first
+    };
+    let Some((_, k, c, r)) = first_hit(dir, len, None) else {
         return v;
     };
-    let d = o.pos_m - p;
+    let d = c - p;
     let l = d.norm();
     let alpha = (r / l).clamp(-1.0, 1.0).asin();
-    // The target's side of the line to the obstacle's centre.
-    let side = if d.perp(&to) >= 0.0 { 1.0 } else { -1.0 };
-    let (sa, ca) = (side * alpha).sin_cos();
     let u = d / l;
-    let tangent = Vector2::new(u.x * ca - u.y * sa, u.x * sa + u.y * ca);
-    tangent * v.norm()
+    let tangent = |side: f64| {
+        let (sa, ca) = (side * alpha).sin_cos();
+        Vector2::new(u.x * ca - u.y * sa, u.x * sa + u.y * ca)
+    };
+    // The target's side of the line to the circle's centre first.
+    let side = if d.perp(&to) >= 0.0 { 1.0 } else { -1.0 };
+    let reach = (l * l - r * r).max(0.0).sqrt();
+    let pick = [side, -side]
+        .into_iter()
+        .find(|s| first_hit(tangent(*s), reach, Some(k)).is_none())
+        .unwrap_or(side);
+    tangent(pick) * v.norm()
 }
 
 /// Turn the part of `v` that heads into a disc tangential (same speed),
@@ -970,8 +1041,16 @@ fn slide_around(
             continue;
         }
         let lambda = (1.0 - gap / band_m).clamp(0.0, 1.0);
+        // On the side the velocity already turns to (the detour's choice);
+        // head-on, on the side `toward` points to.
         let mut t = Vector2::new(-n.y, n.x);
-        if t.dot(&toward) < 0.0 {
+        let along = t.dot(&v);
+        let side = if along.abs() > 0.1 * v.norm() {
+            along
+        } else {
+            t.dot(&toward)
+        };
+        if side < 0.0 {
             t = -t;
         }
         v += (n + t) * (inward * lambda);

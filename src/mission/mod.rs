@@ -243,9 +243,32 @@ impl Mission {
         let mut controller =
             SwarmController::new(params, n, control, v2(scene.start), scene.altitude)?
                 .with_onboard(onboard);
+        let mut at_start = Vec::new();
+        crate::control::obstacle_views(scene, 0.0, &mut at_start);
+        let names: Vec<String> = (0..at_start.len())
+            .map(|i| match i.checked_sub(scene.obstacles.len()) {
+                None => format!("obstacles[{i}]"),
+                Some(k) => format!("gate post {}", k + 1),
+            })
+            .collect();
+        let fixed: Vec<bool> = (0..at_start.len())
+            .map(|i| scene.obstacles.get(i).is_none_or(|o| o.path.is_none()))
+            .collect();
+        let fence = crate::control::safety::Fence::new(
+            &scene.arena,
+            control.geofence_margin_m,
+            control.ceiling_margin_m,
+            scene.altitude,
+        );
+        controller = controller.with_clear_ground(&crate::control::placement::Ground {
+            start_m: v2(scene.start),
+            goal_m: v2(scene.goal),
+            obstacles: &at_start,
+            fixed: &fixed,
+            names: &names,
+            fence: &fence,
+        })?;
         if let Some(g) = &scene.gate {
-            let mut at_start = Vec::new();
-            crate::control::obstacle_views(scene, 0.0, &mut at_start);
             at_start.truncate(scene.obstacles.len());
             controller = controller.with_gate(g, v2(scene.goal), &at_start)?;
         }
@@ -560,7 +583,8 @@ impl Mission {
                         .iter()
                         .zip(&self.out.ref_pos_m)
                         .all(|(d, t)| (d.pos_m - t).norm() < self.cfg.settle_tolerance_m)
-                    && self.at_rest(tel);
+                    && self.at_rest(tel)
+                    && self.on_slots();
                 if settled || now_s - since_s > self.settle_timeout_s {
                     // Bring every drone to rest where its landing will
                     // end on its reference (see `SwarmController::hold_tick`).
@@ -603,6 +627,18 @@ impl Mission {
             }
             Phase::Done | Phase::Aborted(_) => Action::Wait,
         }
+    }
+
+    /// Every follower's reference on its slot (within the settle tolerance),
+    /// or held still there (a slot outside the fence, or taken): a soft
+    /// link still closing in is waited for, a blocked one is not.
+    fn on_slots(&self) -> bool {
+        self.out
+            .stretch_m
+            .iter()
+            .zip(&self.out.ref_vel_mps)
+            .skip(1)
+            .all(|(lag, v)| *lag < self.cfg.settle_tolerance_m || v.xy().norm() < STILL_MPS)
     }
 
     /// Every drone slower than the settle speed (horizontally).
@@ -677,6 +713,9 @@ impl Mission {
         Action::Stream(&self.setpoints)
     }
 }
+
+/// A reference moving slower than this is held still, not closing in (m/s).
+const STILL_MPS: f64 = 0.02;
 
 /// A held drone counts as in place this close to its hold point (m).
 const HOLD_TOLERANCE_M: f64 = 0.05;

@@ -1,0 +1,367 @@
+//! Clear ground for take-off and landing: where the formation's ring stands
+//! around the start and the goal. The leader's start and goal must be clear
+//! of every obstacle; each follower's take-off slot too — the ring is turned
+//! (in 5° steps, the smallest turn first) and, where turning is not enough,
+//! shrunk down to the smallest separation of the parameters' kind, until
+//! every slot keeps its clearance from every obstacle (and, where it can,
+//! stays inside the geofence). The same turn and scale are chosen so the ring
+//! also fits around the goal when one exists; the formation keeps them for
+//! the whole mission (slots are fixed in the world frame). Otherwise the
+//! scene is refused, naming the follower and the obstacle. Pure.
+
+use super::config::ControlConfig;
+use super::safety::Fence;
+use super::ObstacleView;
+use crate::params::{ObstacleKind, HARD_RANGES, SOFT_RANGES};
+use nalgebra::{Rotation2, Vector2};
+
+/// Turning step of the ring (degrees) and the largest turn tried either way.
+const TURN_STEP_DEG: f64 = 5.0;
+const TURN_MAX_DEG: f64 = 180.0;
+/// Scales tried between 1 and the kind's smallest separation / c.
+const SHRINK_STEPS: usize = 8;
+
+/// How the ring is placed: turned by `turn_rad` (counter-clockwise) and
+/// scaled by `scale` (≤ 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub turn_rad: f64,
+    pub scale: f64,
+}
+
+impl Placement {
+    pub const AS_IS: Placement = Placement {
+        turn_rad: 0.0,
+        scale: 1.0,
+    };
+
+    /// The ring turned and scaled.
+    pub fn apply(&self, ring: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
+        let r = Rotation2::new(self.turn_rad);
+        ring.iter().map(|o| (r * o) * self.scale).collect()
+    }
+}
+
+/// What must be clear of what, in the world at the start.
+#[derive(Debug, Clone, Copy)]
+pub struct Ground<'a> {
+    pub start_m: Vector2<f64>,
+    pub goal_m: Vector2<f64>,
+    /// The obstacles at the start (scene obstacles, then gate posts).
+    pub obstacles: &'a [ObstacleView],
+    /// Per obstacle: it stands still (so the goal must be clear of it).
+    pub fixed: &'a [bool],
+    /// Per obstacle: how an error names it ("obstacles[2]", "gate post 1").
+    pub names: &'a [String],
+    pub fence: &'a Fence,
+}
+
+/// The ground is not clear.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GroundError {
+    #[error(
+        "the {what} ({x:.2}, {y:.2}) is {clear_m:.2} m from the surface of {obstacle} \
+         ({kind}); it must be at least {need_m:.2} m clear"
+    )]
+    Point {
+        what: &'static str,
+        x: f64,
+        y: f64,
+        obstacle: String,
+        kind: ObstacleKind,
+        clear_m: f64,
+        need_m: f64,
+    },
+    #[error(
+        "follower {follower}'s take-off slot ({x:.2}, {y:.2}) is {clear_m:.2} m from the \
+         surface of {obstacle} ({kind}), which needs {need_m:.2} m, and no turn of the \
+         formation (nor shrinking it to separation {min_separation_m:.2} m) clears it: \
+         move the start or the obstacle"
+    )]
+    Slot {
+        follower: usize,
+        x: f64,
+        y: f64,
+        obstacle: String,
+        kind: ObstacleKind,
+        clear_m: f64,
+        need_m: f64,
+        min_separation_m: f64,
+    },
+}
+
+/// The clearance a drone standing (or taking off) next to an obstacle of
+/// this kind needs from its surface (m): the keep-out the safety stage
+/// enforces around a person (0.3 m plus tracking slack), the hard margin
+/// around a stand.
+pub fn ground_clearance_m(cfg: &ControlConfig, kind: ObstacleKind) -> f64 {
+    match kind {
+        ObstacleKind::Soft => cfg.clearance_soft_m,
+        ObstacleKind::Hard => cfg.margin_hard_m,
+    }
+}
+
+/// The smallest ring scale allowed for separation `c`: down to the lower
+/// end of whichever Table 1 box holds c (no shrinking outside both).
+pub fn min_scale(c: f64) -> f64 {
+    [HARD_RANGES.separation, SOFT_RANGES.separation]
+        .iter()
+        .find(|r| r.contains(c))
+        .map_or(1.0, |r| (r.min / c).min(1.0))
+}
+
+/// The worst obstacle for a point: (deficit m, obstacle index, clearance m);
+/// deficit ≤ 0 when clear of all.
+fn worst(
+    cfg: &ControlConfig,
+    p: Vector2<f64>,
+    obstacles: &[ObstacleView],
+    only: impl Fn(usize) -> bool,
+) -> Option<(f64, usize, f64)> {
+    obstacles
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| only(*i))
+        .map(|(i, o)| {
+            let clear = (p - o.pos_m).norm() - o.radius_m;
+            (ground_clearance_m(cfg, o.kind) - clear, i, clear)
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+fn inside(fence: &Fence, p: Vector2<f64>) -> bool {
+    (fence.clamp(p) - p).norm() < 1e-9
+}
+
+/// Check the leader's start and goal, then place the ring (see the module
+/// doc). `ring` is the formation at scale 1, `separation_m` its c, `gap_m`
+/// the distance the controller keeps between drones at scale 1.
+pub fn place(
+    cfg: &ControlConfig,
+    ground: &Ground,
+    ring: &[Vector2<f64>],
+    separation_m: f64,
+    gap_m: f64,
+) -> Result<Placement, GroundError> {
+    let obstacles = ground.obstacles;
+    let name = |i: usize| {
+        ground
+            .names
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("obstacle {i}"))
+    };
+    let point = |what, p: Vector2<f64>, fixed_only: bool| {
+        let only = |i: usize| !fixed_only || ground.fixed.get(i).copied().unwrap_or(true);
+        match worst(cfg, p, obstacles, only) {
+            Some((deficit, i, clear)) if deficit > 0.0 => Err(GroundError::Point {
+                what,
+                x: p.x,
+                y: p.y,
+                obstacle: name(i),
+                kind: obstacles[i].kind,
+                clear_m: clear,
+                need_m: ground_clearance_m(cfg, obstacles[i].kind),
+            }),
+            _ => Ok(()),
+        }
+    };
+    point("start", ground.start_m, false)?;
+    point("goal", ground.goal_m, true)?;
+    if ring.is_empty() {
+        return Ok(Placement::AS_IS);
+    }
+    // A candidate's fit around one point: every slot clear of the obstacles
+    // and inside the fence; or, `clamped`, every slot clamped into the fence
+    // (as the controller flies it) clear of the obstacles and still `gap_m`
+    // (scaled) from the leader and from every other slot, so each can be
+    // reached.
+    let fits = |pl: &Placement, at: Vector2<f64>, fixed_only: bool, clamped: Option<bool>| {
+        let (clamped, spaced) = (clamped.is_some(), clamped == Some(true));
+        let only = |i: usize| !fixed_only || ground.fixed.get(i).copied().unwrap_or(true);
+        let slots: Vec<Vector2<f64>> = pl
+            .apply(ring)
+            .iter()
+            .map(|o| {
+                if clamped {
+                    ground.fence.clamp(at + o)
+                } else {
+                    at + o
+                }
+            })
+            .collect();
+        let gap = gap_m * pl.scale;
+        slots.iter().enumerate().all(|(k, p)| {
+            worst(cfg, *p, obstacles, only).is_none_or(|w| w.0 <= 0.0)
+                && if !clamped {
+                    inside(ground.fence, *p)
+                } else {
+                    !spaced
+                        || ((p - at).norm() >= gap
+                            && slots[..k].iter().all(|q| (p - q).norm() >= gap))
+                }
+        })
+    };
+    let lo = min_scale(separation_m);
+    let steps = (TURN_MAX_DEG / TURN_STEP_DEG) as i32;
+    let candidates = (0..=SHRINK_STEPS).flat_map(|j| {
+        let scale = 1.0 - (1.0 - lo) * j as f64 / SHRINK_STEPS as f64;
+        (0..=2 * steps).map(move |k| {
+            // 0, +5°, −5°, +10°, …
+            let turn = if k % 2 == 1 { (k + 1) / 2 } else { -(k / 2) };
+            Placement {
+                turn_rad: (turn as f64 * TURN_STEP_DEG).to_radians(),
+                scale,
+            }
+        })
+    });
+    let candidates: Vec<Placement> = candidates.collect();
+    let (start, goal) = (ground.start_m, ground.goal_m);
+    // From the best fit to the least: the start must be clear of obstacles
+    // in every tier; the goal only where some candidate allows it.
+    // Some(true): clamped into the fence and still spaced; Some(false):
+    // clamped, however crowded against the fence.
+    let (exact, spaced, crowded) = (None, Some(true), Some(false));
+    let tiers: [&dyn Fn(&Placement) -> bool; 6] = [
+        &|pl| fits(pl, start, false, exact) && fits(pl, goal, true, exact),
+        &|pl| fits(pl, start, false, exact) && fits(pl, goal, true, spaced),
+        &|pl| fits(pl, start, false, spaced) && fits(pl, goal, true, spaced),
+        &|pl| fits(pl, start, false, exact),
+        &|pl| fits(pl, start, false, spaced),
+        &|pl| fits(pl, start, false, crowded),
+    ];
+    for ok in tiers {
+        if let Some(pl) = candidates.iter().find(|pl| ok(pl)) {
+            return Ok(*pl);
+        }
+    }
+    // Name the first follower that cannot be cleared, as the ring stands.
+    let (follower, deficit) = ring
+        .iter()
+        .enumerate()
+        .filter_map(|(k, o)| {
+            worst(cfg, ground.start_m + o, obstacles, |_| true).map(|w| (k, w))
+        })
+        .max_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+        .map_or((0, (0.0, 0, 0.0)), |x| x);
+    let (_, i, clear) = deficit;
+    let p = ground.start_m + ring[follower];
+    Err(GroundError::Slot {
+        follower: follower + 1,
+        x: p.x,
+        y: p.y,
+        obstacle: name(i),
+        kind: obstacles[i].kind,
+        clear_m: clear,
+        need_m: ground_clearance_m(cfg, obstacles[i].kind),
+        min_separation_m: lo * separation_m,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::formation;
+    use crate::scene::Arena;
+
+    fn fence() -> Fence {
+        let arena = Arena {
+            min: [-2.5, -2.5],
+            max: [2.5, 2.5],
+            ceiling: 2.5,
+        };
+        Fence::new(&arena, 0.1, 0.3, 1.0)
+    }
+
+    fn person(x: f64, y: f64) -> ObstacleView {
+        ObstacleView {
+            pos_m: Vector2::new(x, y),
+            vel_mps: Vector2::zeros(),
+            radius_m: 0.25,
+            kind: ObstacleKind::Soft,
+        }
+    }
+
+    fn run(obstacles: &[ObstacleView], start: [f64; 2], c: f64, n: usize) -> Result<(Placement, Vec<Vector2<f64>>), GroundError> {
+        let cfg = ControlConfig::default();
+        let f = fence();
+        let names: Vec<String> = (0..obstacles.len()).map(|i| format!("obstacles[{i}]")).collect();
+        let fixed = vec![true; obstacles.len()];
+        let g = Ground {
+            start_m: Vector2::new(start[0], start[1]),
+            goal_m: Vector2::new(2.0, 2.0),
+            obstacles,
+            fixed: &fixed,
+            names: &names,
+            fence: &f,
+        };
+        let mut ring = Vec::new();
+        formation::slot_offsets(n, c, &mut ring);
+        place(&cfg, &g, &ring, c, 0.4 * c).map(|pl| (pl, pl.apply(&ring)))
+    }
+
+    /// Every slot's clearance from every obstacle's surface, measured here
+    /// independently of `place`.
+    fn min_clearance(obstacles: &[ObstacleView], start: [f64; 2], slots: &[Vector2<f64>]) -> f64 {
+        slots
+            .iter()
+            .flat_map(|o| {
+                obstacles.iter().map(move |ob| {
+                    (Vector2::new(start[0], start[1]) + o - ob.pos_m).norm() - ob.radius_m
+                })
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn a_clear_start_keeps_the_ring_as_it_is() {
+        let (pl, _) = run(&[person(1.5, 0.0)], [-1.0, -1.0], 0.7, 4).unwrap();
+        assert_eq!(pl, Placement::AS_IS);
+    }
+
+    #[test]
+    fn a_person_beside_the_start_turns_the_ring_away() {
+        // A person 0.94 m from the start, where the first slot would be.
+        let obstacles = [person(-1.0, -1.0 + 0.94)];
+        let (pl, slots) = run(&obstacles, [-1.0, -1.0], 0.7, 2).unwrap();
+        assert!(pl.turn_rad != 0.0, "{pl:?}");
+        assert!(min_clearance(&obstacles, [-1.0, -1.0], &slots) >= 0.3, "{slots:?}");
+    }
+
+    #[test]
+    fn people_all_round_shrink_the_ring_or_refuse_it() {
+        // Four people round the start at 1.0 m: a 0.7 m ring of 6 cannot turn
+        // clear, but shrunk toward 0.6 m it may; at 0.9 m no ring fits.
+        let ring_of = |r: f64| -> Vec<ObstacleView> {
+            (0..4)
+                .map(|k| {
+                    let a = std::f64::consts::FRAC_PI_2 * k as f64 + 0.3;
+                    person(r * a.cos(), r * a.sin())
+                })
+                .collect()
+        };
+        let near = ring_of(1.05);
+        if let Ok((pl, slots)) = run(&near, [0.0, 0.0], 0.7, 6) {
+            assert!(min_clearance(&near, [0.0, 0.0], &slots) >= 0.3);
+            assert!(pl.scale >= 0.6 / 0.7 - 1e-9);
+        }
+        let tight = ring_of(0.9);
+        let e = run(&tight, [0.0, 0.0], 0.7, 6).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, GroundError::Slot { .. }), "{msg}");
+        assert!(msg.contains("follower") && msg.contains("obstacles["), "{msg}");
+    }
+
+    #[test]
+    fn a_start_inside_a_keep_out_is_refused() {
+        let e = run(&[person(0.2, 0.0)], [0.0, 0.0], 0.7, 2).unwrap_err();
+        assert!(e.to_string().contains("the start"), "{e}");
+    }
+
+    #[test]
+    fn min_scale_stays_in_the_kind_box() {
+        assert!((min_scale(0.7) - 0.6 / 0.7).abs() < 1e-12);
+        assert!((min_scale(0.35) - 0.2 / 0.35).abs() < 1e-12);
+        assert_eq!(min_scale(0.55), 1.0);
+    }
+}
