@@ -76,13 +76,15 @@ pub struct ControlConfig {
     /// outward, pulls the follower back smoothly (no jump).
     pub max_stretch_m: f64,
     pub end_stop_rad_s: f64,
-    /// The leader's cruise speed follows from its links: at speed v a
-    /// follower trails its slot by F·v/k, so the leader flies no faster than
-    /// the speed at which that trail is `trail_frac` of the separation c
-    /// (the formation keeps its shape), and never above `max_speed_mps`.
-    /// Hard parameters allow the full 1 m/s; the paper's soft ones about
-    /// 0.6 m/s (c/2 · k/F = 0.375 · 0.5/0.3), as its real flights.
-    pub trail_frac: f64,
+    /// The leader's cruise speed follows from its links: it moves
+    /// `pace_c_per_rad` separations per radian of the link's natural
+    /// oscillation, v = pace · c · √(k/m), never above `max_speed_mps`. So a
+    /// follower's steady trail F·v/k = pace · F · c / √(k·m) shrinks with
+    /// stiffness and mass and grows with the force coefficient, and a wider
+    /// formation flies proportionally faster. Hard parameters allow the full
+    /// 1 m/s; the paper's soft ones (m 5, k 0.5, c 0.7) about 0.64 m/s, as
+    /// its real flights (0.6–0.7 m/s away from people).
+    pub pace_c_per_rad: f64,
     /// The leader waits for a stretched link: a follower's actual stretch
     /// |Δx| beyond `stretch_free_frac` × c (more than its steady trail: it
     /// is held back) lowers the leader's speed cap linearly, to zero at
@@ -166,7 +168,7 @@ impl Default for ControlConfig {
             },
             max_stretch_m: 0.8,
             end_stop_rad_s: 2.0,
-            trail_frac: 0.5,
+            pace_c_per_rad: 2.9,
             stretch_free_frac: 1.0,
             stretch_stop_frac: 2.0,
             rejoin_m: 0.3,
@@ -229,7 +231,7 @@ impl ControlConfig {
             ("goal_gain_per_s", self.goal_gain_per_s),
             ("goal_fade_m", self.goal_fade_m),
             ("r_imp_m", self.r_imp_m),
-            ("trail_frac", self.trail_frac),
+            ("pace_c_per_rad", self.pace_c_per_rad),
             ("max_stretch_m", self.max_stretch_m),
             ("end_stop_rad_s", self.end_stop_rad_s),
             ("leash_m", self.leash_m),

@@ -663,7 +663,18 @@ impl SwarmController {
             &self.near,
             &self.discs[n_obstacle_discs..],
         ) + self.separation_push(i + 1, prev.p);
-        let cap = apf::soft_speed_cap(&cfg, prev.p, cfg.follower_max_speed_mps, &self.near);
+        // A follower may outrun its leader's cruise speed by the ratio
+        // follower_max / max_speed to catch up (so soft swarms rejoin
+        // gently, hard ones briskly). Near a person it slows as the leader
+        // does, from the cruise speed (the drone must be able to brake to
+        // the person's cap within the zone's width).
+        let cruise = cruise_speed_mps(&self.params, &cfg);
+        let near_person = apf::soft_speed_cap(&cfg, prev.p, cruise, &self.near);
+        let cap = if near_person < cruise {
+            near_person
+        } else {
+            cruise * cfg.follower_max_speed_mps / cfg.max_speed_mps
+        };
         v = cap_norm(v, cap);
         v = prev.v + cap_norm(v - prev.v, 1.5 * cfg.max_accel_mps2 * dt);
         v = apf::guard_velocity(&cfg, prev.p, v, &self.near);
@@ -898,11 +909,11 @@ struct Target {
     waypoint: bool,
 }
 
-/// The leader's cruise speed its links allow (m/s): the speed at which a
-/// follower's steady trail F·v/k is `trail_frac` of the separation, capped
-/// at the cruise limit (see [`ControlConfig::trail_frac`]).
+/// The leader's cruise speed its links allow (m/s): `pace_c_per_rad`
+/// separations per radian of the link's natural frequency √(k/m), capped at
+/// the cruise limit (see [`ControlConfig::pace_c_per_rad`]).
 pub fn cruise_speed_mps(p: &ImpedanceParams, cfg: &ControlConfig) -> f64 {
-    let v = cfg.trail_frac * p.separation * p.stiffness / p.force;
+    let v = cfg.pace_c_per_rad * p.separation * (p.stiffness / p.mass).sqrt();
     if v.is_finite() {
         v.min(cfg.max_speed_mps)
     } else {
