@@ -28,6 +28,15 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::Path;
 
+/// A follower lands this close to its formation slot when the slot is clear
+/// (m), in all but `LANDING_MISS_FRAC` of the flights; none lands further
+/// than `LANDING_SLOT_MAX_M` from it. (The misses measured: a follower
+/// crowded against the fence by its neighbours, mostly where the goal moves
+/// and the ring was placed for where the goal started.)
+const LANDING_SLOT_M: f64 = 0.15;
+const LANDING_MISS_FRAC: f64 = 0.02;
+const LANDING_SLOT_MAX_M: f64 = 1.5;
+
 fn env_u64(name: &str, default: u64) -> u64 {
     std::env::var(name)
         .ok()
@@ -151,6 +160,79 @@ fn off_slot_at_landing_m(scene: &Scene, f: &Flight) -> (f64, usize) {
     (worst, blocked)
 }
 
+/// Where there is a gate between the start and the goal: the drones whose
+/// airborne path never crossed the segment between the posts, or crossed the
+/// gate's line beside them. Measured from the trajectory and the scene alone.
+fn missed_gate(scene: &Scene, f: &Flight) -> Vec<String> {
+    let Some(g) = &scene.gate else {
+        return Vec::new();
+    };
+    let (a, b) = (g.posts[0], g.posts[1]);
+    let along = [b[0] - a[0], b[1] - a[1]];
+    let len = along[0].hypot(along[1]);
+    let n = [-along[1] / len, along[0] / len];
+    let side = |p: [f64; 2]| (p[0] - a[0]) * n[0] + (p[1] - a[1]) * n[1];
+    if side(scene.start) * side(scene.goal) >= 0.0 {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for (d, samples) in f.outcome.trajectory.samples.iter().enumerate() {
+        let (mut through, mut beside) = (0, 0);
+        let air: Vec<[f64; 2]> = samples
+            .iter()
+            .filter(|s| s.pos_m[2] > 0.2)
+            .map(|s| [s.pos_m[0], s.pos_m[1]])
+            .collect();
+        for w in air.windows(2) {
+            let (s0, s1) = (side(w[0]), side(w[1]));
+            if s0 * s1 >= 0.0 && !(s1 == 0.0 && s0 != 0.0) {
+                continue;
+            }
+            let u = s0 / (s0 - s1);
+            let x = [w[0][0] + (w[1][0] - w[0][0]) * u, w[0][1] + (w[1][1] - w[0][1]) * u];
+            let t = ((x[0] - a[0]) * along[0] + (x[1] - a[1]) * along[1]) / (len * len);
+            if (0.0..=1.0).contains(&t) {
+                through += 1;
+            } else {
+                beside += 1;
+            }
+        }
+        if through == 0 || beside > 0 {
+            out.push(format!(
+                "drone {d} crossed the gate line {through}× between the posts, {beside}× beside them"
+            ));
+        }
+    }
+    out
+}
+
+/// The smallest clearance of any follower's take-off position (its first
+/// sample) from a person's body, and from a stand's or post's surface
+/// (∞ when there is none of that kind).
+fn takeoff_clearance_m(scene: &Scene, f: &Flight) -> (f64, f64) {
+    let (mut soft, mut hard) = (f64::INFINITY, f64::INFINITY);
+    let mut bodies: Vec<([f64; 2], f64, ObstacleKind)> = (0..scene.obstacles.len())
+        .map(|i| {
+            let p = scene.obstacle_at(i, 0.0);
+            ([p.x, p.y], scene.obstacles[i].radius, scene.obstacles[i].kind)
+        })
+        .collect();
+    if let Some(g) = &scene.gate {
+        bodies.extend(g.posts.iter().map(|p| (*p, g.post_radius, ObstacleKind::Hard)));
+    }
+    for d in &f.outcome.trajectory.samples[1..] {
+        let Some(s) = d.first() else { continue };
+        for (c, r, kind) in &bodies {
+            let clear = (s.pos_m[0] - c[0]).hypot(s.pos_m[1] - c[1]) - r;
+            match kind {
+                ObstacleKind::Soft => soft = soft.min(clear),
+                ObstacleKind::Hard => hard = hard.min(clear),
+            }
+        }
+    }
+    (soft, hard)
+}
+
 fn dump(dir: &str, r: &Run) {
     let base = Path::new(dir).join(&r.name);
     let _ = std::fs::create_dir_all(dir);
@@ -241,6 +323,20 @@ fn random_missions_with_retrieved_parameters_succeed() {
         if r.excursion_m > 0.0 {
             why.push(format!("{:.3} m outside the arena", r.excursion_m));
         }
+        why.extend(missed_gate(&r.scene, &r.flight));
+        let (soft, hard) = takeoff_clearance_m(&r.scene, &r.flight);
+        let hard_margin = ControlConfig::default().margin_hard_m;
+        if soft < 0.3 || hard < hard_margin - 1e-9 {
+            why.push(format!(
+                "took off {soft:.3} m from a person's body, {hard:.3} m from a stand"
+            ));
+        }
+        if r.off_slot_m > LANDING_SLOT_MAX_M {
+            why.push(format!(
+                "a follower landed {:.3} m from its clear slot",
+                r.off_slot_m
+            ));
+        }
         if !why.is_empty() {
             failures.push(format!(
                 "{} ({}, {} obstacles): {}",
@@ -300,6 +396,19 @@ fn random_missions_with_retrieved_parameters_succeed() {
     let mut ids: Vec<_> = by_scenario.into_iter().collect();
     ids.sort();
     eprintln!("  retrieved scenarios: {ids:?}");
+    let missed: Vec<&str> = runs
+        .iter()
+        .filter(|r| r.off_slot_m > LANDING_SLOT_M)
+        .map(|r| r.name.as_str())
+        .collect();
+    if missed.len() as f64 > LANDING_MISS_FRAC * runs.len() as f64 {
+        failures.push(format!(
+            "{} flights landed a follower more than {LANDING_SLOT_M} m from its clear slot \
+             (at most {:.0} % may): {missed:?}",
+            missed.len(),
+            100.0 * LANDING_MISS_FRAC
+        ));
+    }
     assert!(
         failures.is_empty(),
         "{} of {} flights failed:\n{}",

@@ -71,6 +71,8 @@ pub struct GatePassage {
     exit_m: f64,
     /// Half the free width between the posts, less the hard margin (m).
     half_width_m: f64,
+    /// Half the distance between the posts' centres (m).
+    half_span_m: f64,
     /// Where the approach point is (m before the gate): the fold's distance,
     /// or closer to the gate where an obstacle stands there.
     waypoint_m: f64,
@@ -175,9 +177,15 @@ impl GatePassage {
             exit_m,
             waypoint_m,
             half_width_m: 0.5 * width,
+            half_span_m: 0.5 * (b - a).norm(),
             folded,
             stage: Stage::Approach,
         }))
+    }
+
+    /// Length of each ease in and out of the fold (m).
+    pub fn ramp_m(&self) -> f64 {
+        self.ramp_m
     }
 
     pub fn stage(&self) -> Stage {
@@ -260,6 +268,23 @@ impl GatePassage {
             return self.centre + self.along * keep + self.normal * BEFORE_M;
         }
         self.centre + self.along * keep - self.normal * BEFORE_M
+    }
+
+    /// A follower's step from `from` to `to`, kept from crossing the gate's
+    /// line beside the posts (outside the opening, either way): such a step
+    /// keeps only its part along the line, so the drone slides toward the
+    /// opening instead of passing round a post.
+    pub fn keep_between(&self, from: Vector2<f64>, to: Vector2<f64>) -> Vector2<f64> {
+        let (s0, s1) = (self.progress_m(from), self.progress_m(to));
+        if (s0 < 0.0) == (s1 < 0.0) {
+            return to;
+        }
+        let u = (s0 / (s0 - s1)).clamp(0.0, 1.0);
+        let at = from + (to - from) * u;
+        if (at - self.centre).dot(&self.along).abs() <= self.half_span_m {
+            return to;
+        }
+        from + self.along * (to - from).dot(&self.along)
     }
 
     /// How folded the formation is with the leader at `leader` (0: the ring,

@@ -359,7 +359,7 @@ impl SwarmController {
             },
         };
         self.step_leader(inp, &fence, target, dt);
-        self.fold_slots(dt);
+        self.fold_slots(goal.0, dt);
         for i in 0..self.followers.len() {
             let r = self.step_follower(i, inp, &fence, leader_prev.p, dt);
             self.staged.push(r);
@@ -528,12 +528,19 @@ impl SwarmController {
 
     /// The slots for the leader's new position (folding toward the gate's
     /// column block and back), and how fast they moved.
-    fn fold_slots(&mut self, dt: f64) {
+    /// Past the gate and near the goal (a moving goal caught early, a goal
+    /// just beyond the gate) the ring re-forms whatever the fold: the swarm
+    /// lands in its ring.
+    fn fold_slots(&mut self, goal_m: Vector2<f64>, dt: f64) {
         let Some(g) = &self.gate else {
             return;
         };
         std::mem::swap(&mut self.slots_prev, &mut self.slots);
-        g.offsets(&self.ring, g.fold(self.leader.p), &mut self.slots);
+        let mut sigma = g.fold(self.leader.p);
+        if g.stage() == super::gate::Stage::Done {
+            sigma = sigma.min((goal_m - self.leader.p).norm() / g.ramp_m());
+        }
+        g.offsets(&self.ring, sigma, &mut self.slots);
         for ((v, now), before) in self
             .slot_vel
             .iter_mut()
@@ -695,9 +702,11 @@ impl SwarmController {
             fence.brake_velocity(prev.p, v, cfg.fence_brake_per_s),
             cfg.safety_speed_mps,
         );
+        let step = prev.p + v * dt;
+        let step = self.gate.as_ref().map_or(step, |g| g.keep_between(prev.p, step));
         let p = safety::safe_target(
             prev.p,
-            prev.p + v * dt,
+            step,
             dt,
             cfg.safety_speed_mps,
             &self.discs,

@@ -213,6 +213,10 @@ pub struct Mission {
     /// How long the followers may take to settle (see `settle_link_taus`).
     settle_timeout_s: f64,
     reached_at_s: Option<f64>,
+    /// While settling: the followers' smallest total slot lag so far (m) and
+    /// when it last shrank by `SETTLE_PROGRESS_M` (s).
+    settle_best_m: f64,
+    settle_progress_s: f64,
     last_tick_s: Option<f64>,
 }
 
@@ -310,6 +314,8 @@ impl Mission {
                         .max(cfg.settle_link_taus * MAX_LINK_TAU_S),
                 ),
             reached_at_s: None,
+            settle_best_m: f64::INFINITY,
+            settle_progress_s: 0.0,
             last_tick_s: None,
         })
     }
@@ -571,6 +577,8 @@ impl Mission {
                 if (leader - goal).norm() <= self.cfg.goal_tolerance_m {
                     self.reached_at_s = Some(now_s);
                     self.phase = Phase::Settle { since_s: now_s };
+                    self.settle_best_m = f64::INFINITY;
+                    self.settle_progress_s = now_s;
                 } else if now_s - since_s > self.cfg.cruise_timeout_s {
                     let limit_s = self.cfg.cruise_timeout_s;
                     return self.fail(now_s, None, AbortReason::CruiseTimeout { limit_s });
@@ -585,7 +593,19 @@ impl Mission {
                         .all(|(d, t)| (d.pos_m - t).norm() < self.cfg.settle_tolerance_m)
                     && self.at_rest(tel)
                     && self.on_slots();
-                if settled || now_s - since_s > self.settle_timeout_s {
+                // Past the settle time, followers still closing in on their
+                // slots are waited for (up to `MAX_SETTLE_S`); once none has
+                // made progress for `SETTLE_PATIENCE_S` the swarm lands.
+                let lag: f64 = self.out.stretch_m.iter().skip(1).sum();
+                if lag < self.settle_best_m - SETTLE_PROGRESS_M {
+                    self.settle_best_m = lag;
+                    self.settle_progress_s = now_s;
+                }
+                let waited = now_s - since_s;
+                let gave_up = waited > self.settle_timeout_s
+                    && (now_s - self.settle_progress_s > SETTLE_PATIENCE_S
+                        || waited > MAX_SETTLE_S);
+                if settled || gave_up {
                     // Bring every drone to rest where its landing will
                     // end on its reference (see `SwarmController::hold_tick`).
                     self.phase = Phase::Hold { since_s: now_s };
@@ -629,16 +649,15 @@ impl Mission {
         }
     }
 
-    /// Every follower's reference on its slot (within the settle tolerance),
-    /// or held still there (a slot outside the fence, or taken): a soft
-    /// link still closing in is waited for, a blocked one is not.
+    /// Every follower's reference on its slot (within the settle tolerance).
+    /// (One that cannot get there — a slot outside the fence or taken — is
+    /// given up on when the followers stop making progress: see `Settle`.)
     fn on_slots(&self) -> bool {
         self.out
             .stretch_m
             .iter()
-            .zip(&self.out.ref_vel_mps)
             .skip(1)
-            .all(|(lag, v)| *lag < self.cfg.settle_tolerance_m || v.xy().norm() < STILL_MPS)
+            .all(|lag| *lag < self.cfg.settle_tolerance_m)
     }
 
     /// Every drone slower than the settle speed (horizontally).
@@ -714,8 +733,12 @@ impl Mission {
     }
 }
 
-/// A reference moving slower than this is held still, not closing in (m/s).
-const STILL_MPS: f64 = 0.02;
+/// Settling goes on past its time while the followers' total slot lag keeps
+/// shrinking by this much (m) within `SETTLE_PATIENCE_S` (s), for at most
+/// `MAX_SETTLE_S` (s) in all.
+const SETTLE_PROGRESS_M: f64 = 0.05;
+const SETTLE_PATIENCE_S: f64 = 2.0;
+const MAX_SETTLE_S: f64 = 30.0;
 
 /// A held drone counts as in place this close to its hold point (m).
 const HOLD_TOLERANCE_M: f64 = 0.05;
