@@ -190,3 +190,67 @@ fn demo_flies_the_four_paper_scenarios() {
     assert_eq!(v["all_succeeded"], all_ok);
     assert_eq!(o.status.code(), Some(if all_ok { 0 } else { 1 }));
 }
+
+/// Ground that is not clear is a scene error (exit 2) caught before
+/// take-off, naming what is in the way: a start inside a person's keep-out,
+/// a goal on a stand, and a start whose every formation slot stands in
+/// people (the ring cannot turn or shrink clear).
+#[test]
+fn ground_that_is_not_clear_is_refused_before_take_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = |start: [f64; 2], goal: [f64; 2], obstacles: &str| {
+        format!(
+            r#"{{"version": 1, "name": "room", "arena": {{"min": [-2.5, -2.5], "max": [2.5, 2.5], "ceiling": 2.5}},
+"altitude": 1.0, "start": [{}, {}], "goal": [{}, {}], "swarm": {{"followers": 4}}, "obstacles": [{obstacles}]}}"#,
+            start[0], start[1], goal[0], goal[1]
+        )
+    };
+    let person = |x: f64, y: f64| {
+        format!(r#"{{"kind": "soft", "label": "human", "pos": [{x}, {y}], "radius": 0.25}}"#)
+    };
+    let stand = |x: f64, y: f64| {
+        format!(r#"{{"kind": "hard", "label": "stand", "pos": [{x}, {y}], "radius": 0.1}}"#)
+    };
+    let ring: Vec<String> = (0..8)
+        .map(|k| {
+            let a = std::f64::consts::FRAC_PI_4 * k as f64;
+            person(-1.0 + 0.95 * a.cos(), -1.0 + 0.95 * a.sin())
+        })
+        .collect();
+    let cases = [
+        (
+            scene([-1.0, -1.0], [1.5, 1.5], &person(-1.0, -0.6)),
+            "the start",
+        ),
+        (
+            scene([-1.0, -1.0], [1.5, 1.5], &stand(1.55, 1.5)),
+            "the goal",
+        ),
+        (
+            scene([-1.0, -1.0], [1.5, 1.5], &ring.join(",")),
+            "take-off slot",
+        ),
+    ];
+    for (i, (text, want)) in cases.iter().enumerate() {
+        let p = dir.path().join(format!("s{i}.json"));
+        std::fs::write(&p, text).unwrap();
+        let out = dir.path().join(format!("o{i}"));
+        let o = run(&[
+            "simulate",
+            "--scene",
+            p.to_str().unwrap(),
+            "--params",
+            "soft-b0-a1",
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "case {i}: {e}");
+        assert!(
+            e.contains(want) && e.contains("obstacles["),
+            "case {i}: {e}"
+        );
+        assert!(!e.contains("panicked"), "{e}");
+    }
+}

@@ -354,10 +354,12 @@ fn check(name: &str, f: &Flight, failures: &mut Vec<String>) {
 fn faster(name: &str, hard: &Flight, soft: &Flight) -> Vec<String> {
     let mut why = Vec::new();
     let ratio = hard.peak_leader_mps / soft.peak_leader_mps;
-    if !(ratio >= 1.3) {
-        why.push(format!("{name}: hard/soft peak leader speed {ratio:.2} < 1.3"));
+    if !less(1.3, ratio) {
+        why.push(format!(
+            "{name}: hard/soft peak leader speed {ratio:.2} < 1.3"
+        ));
     }
-    if !(hard.time_s < soft.time_s) {
+    if !less(hard.time_s, soft.time_s) {
         why.push(format!(
             "{name}: hard took {:.1} s, soft {:.1} s",
             hard.time_s, soft.time_s
@@ -481,7 +483,9 @@ fn hard_flies_faster_than_soft_on_random_layouts() {
         check(&format!("random-{seed} hard"), h, &mut failures);
         check(&format!("random-{seed} soft"), f, &mut failures);
         if *r < 1.3 {
-            failures.push(format!("random-{seed}: hard/soft peak leader speed {r:.2} < 1.3"));
+            failures.push(format!(
+                "random-{seed}: hard/soft peak leader speed {r:.2} < 1.3"
+            ));
         }
     }
     // The time to the goal depends on the way each kind finds round the
@@ -490,11 +494,14 @@ fn hard_flies_faster_than_soft_on_random_layouts() {
         ratios.iter().map(g).sum::<f64>() / ratios.len() as f64
     };
     let (t_hard, t_soft) = (mean_t(|r| r.2.time_s), mean_t(|r| r.3.time_s));
-    let slower = ratios.iter().filter(|r| !(r.2.time_s < r.3.time_s)).count();
+    let slower = ratios
+        .iter()
+        .filter(|r| !less(r.2.time_s, r.3.time_s))
+        .count();
     eprintln!(
         "hard vs soft on {LAYOUTS} random layouts: mean time to goal {t_hard:.1} s vs {t_soft:.1} s; hard not sooner on {slower}"
     );
-    if !(t_hard < t_soft) || slower * 10 > ratios.len() {
+    if !less(t_hard, t_soft) || slower * 10 > ratios.len() {
         failures.push(format!(
             "hard mean {t_hard:.1} s vs soft {t_soft:.1} s; hard not sooner on {slower} of {}",
             ratios.len()
@@ -519,4 +526,9 @@ fn a_moving_goal_is_caught() {
     assert!(s.validate().is_ok());
     let f = fly(&s, HARD);
     assert!(f.reached && f.collisions == 0, "{f:?}");
+}
+
+/// a < b, false when either is NaN (a flight that never got there).
+fn less(a: f64, b: f64) -> bool {
+    a < b
 }

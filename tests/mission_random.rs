@@ -14,10 +14,10 @@
 //! far the furthest follower was from its slot when the swarm landed.
 
 use impedancegpt::control::ControlConfig;
-use impedancegpt::params::ObstacleKind;
 use impedancegpt::describe;
 use impedancegpt::flight::{fly, Flight, FlightConfig};
 use impedancegpt::params::ImpedanceParams;
+use impedancegpt::params::ObstacleKind;
 use impedancegpt::rag::db::Database;
 use impedancegpt::rag::embed::Embedder;
 use impedancegpt::rag::{index, model, retrieve};
@@ -120,9 +120,8 @@ fn off_slot_at_landing_m(scene: &Scene, f: &Flight) -> (f64, usize) {
     };
     let m = cfg.geofence_margin_m;
     let a = &scene.arena;
-    let inside = |p: [f64; 2]| {
-        (0..2).all(|i| p[i] >= a.min[i] + m - 1e-9 && p[i] <= a.max[i] - m + 1e-9)
-    };
+    let inside =
+        |p: [f64; 2]| (0..2).all(|i| p[i] >= a.min[i] + m - 1e-9 && p[i] <= a.max[i] - m + 1e-9);
     let mut bodies: Vec<([f64; 2], f64, f64)> = (0..scene.obstacles.len())
         .map(|i| {
             let o = &scene.obstacles[i];
@@ -189,7 +188,10 @@ fn missed_gate(scene: &Scene, f: &Flight) -> Vec<String> {
                 continue;
             }
             let u = s0 / (s0 - s1);
-            let x = [w[0][0] + (w[1][0] - w[0][0]) * u, w[0][1] + (w[1][1] - w[0][1]) * u];
+            let x = [
+                w[0][0] + (w[1][0] - w[0][0]) * u,
+                w[0][1] + (w[1][1] - w[0][1]) * u,
+            ];
             let t = ((x[0] - a[0]) * along[0] + (x[1] - a[1]) * along[1]) / (len * len);
             if (0.0..=1.0).contains(&t) {
                 through += 1;
@@ -214,11 +216,19 @@ fn takeoff_clearance_m(scene: &Scene, f: &Flight) -> (f64, f64) {
     let mut bodies: Vec<([f64; 2], f64, ObstacleKind)> = (0..scene.obstacles.len())
         .map(|i| {
             let p = scene.obstacle_at(i, 0.0);
-            ([p.x, p.y], scene.obstacles[i].radius, scene.obstacles[i].kind)
+            (
+                [p.x, p.y],
+                scene.obstacles[i].radius,
+                scene.obstacles[i].kind,
+            )
         })
         .collect();
     if let Some(g) = &scene.gate {
-        bodies.extend(g.posts.iter().map(|p| (*p, g.post_radius, ObstacleKind::Hard)));
+        bodies.extend(
+            g.posts
+                .iter()
+                .map(|p| (*p, g.post_radius, ObstacleKind::Hard)),
+        );
     }
     for d in &f.outcome.trajectory.samples[1..] {
         let Some(s) = d.first() else { continue };

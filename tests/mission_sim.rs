@@ -2,7 +2,8 @@
 //! contacts at every physics step): the paper's four scenarios with the
 //! parameters their scenarios carry, and hard vs soft parameters on the same
 //! layout (the paper's scenes and seeded random ones): hard links fly the
-//! followers faster (peak ≥ 1.3 × soft), and around people both keep
+//! swarm faster (the leader's peak ≥ 1.3 × soft, the goal reached sooner),
+//! and around people both keep
 //! ≥ 0.3 m and fly slower (≤ the soft speed cap + tracking slack).
 //! Speeds are horizontal and raw.
 
@@ -89,7 +90,7 @@ fn peak_speed_near_people(scene: &Scene, f: &Flight) -> f64 {
 
 /// Fly `scene` with the hard and the soft set: a report line, the problems
 /// found, and how many of the two flights came near a person.
-fn hard_vs_soft(name: &str, scene: &Scene) -> (String, Vec<String>, usize) {
+fn hard_vs_soft(name: &str, scene: &Scene) -> (String, Vec<String>, usize, [f64; 2]) {
     let cfg = FlightConfig::default();
     let hard = fly(scene, HARD, &cfg).expect("the mission sets up");
     let soft = fly(scene, SOFT, &cfg).expect("the mission sets up");
@@ -98,10 +99,12 @@ fn hard_vs_soft(name: &str, scene: &Scene) -> (String, Vec<String>, usize) {
         peak_speed_near_people(scene, &hard),
         peak_speed_near_people(scene, &soft),
     );
-    let ratio = h.max_speed_followers_mps / s.max_speed_followers_mps;
+    let ratio = h.max_speed_leader_mps / s.max_speed_leader_mps;
     let line = format!(
-        "{name}: peak follower hard {:.2} / soft {:.2} m/s (x{ratio:.2}); near people hard {hn:.2} / soft {sn:.2} m/s; \
+        "{name}: peak leader hard {:.2} / soft {:.2} m/s (x{ratio:.2}), followers {:.2} / {:.2} m/s; near people hard {hn:.2} / soft {sn:.2} m/s; \
          soft clearance hard {} / soft {} m; time hard {:?} / soft {:?} s",
+        h.max_speed_leader_mps,
+        s.max_speed_leader_mps,
         h.max_speed_followers_mps,
         s.max_speed_followers_mps,
         h.min_clearance_soft_m.map_or("-".into(), |c| format!("{c:.2}")),
@@ -124,14 +127,21 @@ fn hard_vs_soft(name: &str, scene: &Scene) -> (String, Vec<String>, usize) {
             ));
         }
     }
-    // NaN (no follower moved) fails too.
+    // The pace the links allow: hard leaders cruise ≥ 1.3× as fast (about
+    // 1 m/s against 0.6–0.7 m/s). NaN (the leader never moved) fails too.
     if ratio.is_nan() || ratio < 1.3 {
         bad.push(format!(
-            "{name}: hard/soft peak follower speed {ratio:.2} < 1.3"
+            "{name}: hard/soft peak leader speed {ratio:.2} < 1.3"
         ));
     }
+
     let near_flights = usize::from(hn > 0.0) + usize::from(sn > 0.0);
-    (line, bad, near_flights)
+    // NaN: a flight that never reached the goal (already a failure above).
+    let times = [
+        h.time_to_goal_s.unwrap_or(f64::NAN),
+        s.time_to_goal_s.unwrap_or(f64::NAN),
+    ];
+    (line, bad, near_flights, times)
 }
 
 #[test]
@@ -149,19 +159,45 @@ fn hard_flies_faster_than_soft_on_the_same_layout() {
         let s = random_layout(seed, 2 + 2 * (seed % 2) as u32);
         scenes.push((format!("{}-n{}", s.name, s.swarm.followers), s));
     }
-    let results: Vec<(String, Vec<String>, usize)> = scenes
+    let results: Vec<(String, Vec<String>, usize, [f64; 2])> = scenes
         .par_iter()
         .map(|(name, s)| hard_vs_soft(name, s))
         .collect();
     let mut failures = Vec::new();
     let mut near = 0;
-    for (line, bad, n) in results {
+    let (mut sum, mut slower) = ([0.0; 2], 0);
+    for (line, bad, n, t) in &results {
         eprintln!("{line}");
-        failures.extend(bad);
+        failures.extend(bad.iter().cloned());
         near += n;
+        sum[0] += t[0];
+        sum[1] += t[1];
+        slower += usize::from(!less(t[0], t[1]));
+    }
+    // The time to the goal depends on the way each kind finds (a stiff
+    // column waits at a gate for a follower a soft ring leaves behind):
+    // asserted on average over the set.
+    let k = results.len() as f64;
+    eprintln!(
+        "mean time to goal: hard {:.1} s, soft {:.1} s; hard not sooner on {slower} of {}",
+        sum[0] / k,
+        sum[1] / k,
+        results.len()
+    );
+    if !less(sum[0], sum[1]) {
+        failures.push(format!(
+            "hard swarms took {:.1} s on average, soft {:.1} s",
+            sum[0] / k,
+            sum[1] / k
+        ));
     }
     eprintln!("{near} flights came within {NEAR_PERSON_M} m of a person");
     // The speed check near people must have been exercised.
     assert!(near >= 3, "only {near} flights came near a person");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// a < b, false when either is NaN (a flight that never got there).
+fn less(a: f64, b: f64) -> bool {
+    a < b
 }

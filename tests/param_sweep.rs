@@ -144,7 +144,11 @@ fn with(p: ImpedanceParams, field: &str, v: f64) -> ImpedanceParams {
 }
 
 fn range(kind: &str, field: &str) -> (f64, f64) {
-    let r = if kind == "hard" { &HARD_RANGES } else { &SOFT_RANGES };
+    let r = if kind == "hard" {
+        &HARD_RANGES
+    } else {
+        &SOFT_RANGES
+    };
     let x = match field {
         "mass" => r.mass,
         "stiffness" => r.stiffness,
@@ -158,15 +162,39 @@ fn range(kind: &str, field: &str) -> (f64, f64) {
 #[test]
 fn each_parameter_moves_the_formation_the_way_the_physics_says() {
     let layouts = [
-        ("soft", Scene::from_json_str(ROOM_SOFT, "room-soft").expect("scene"), EXAMPLE_SOFT),
-        ("hard", Scene::from_json_str(ROOM_HARD, "room-hard").expect("scene"), EXAMPLE_HARD),
+        (
+            "soft",
+            Scene::from_json_str(ROOM_SOFT, "room-soft").expect("scene"),
+            EXAMPLE_SOFT,
+        ),
+        (
+            "hard",
+            Scene::from_json_str(ROOM_HARD, "room-hard").expect("scene"),
+            EXAMPLE_HARD,
+        ),
     ];
-    let jobs: Vec<(&str, &Scene, &str, f64, f64, ImpedanceParams, ImpedanceParams)> = layouts
+    let jobs: Vec<(
+        &str,
+        &Scene,
+        &str,
+        f64,
+        f64,
+        ImpedanceParams,
+        ImpedanceParams,
+    )> = layouts
         .iter()
         .flat_map(|(kind, scene, base)| {
             FIELDS.iter().map(move |f| {
                 let (lo, hi) = range(kind, f);
-                (*kind, scene, *f, lo, hi, with(*base, f, lo), with(*base, f, hi))
+                (
+                    *kind,
+                    scene,
+                    *f,
+                    lo,
+                    hi,
+                    with(*base, f, lo),
+                    with(*base, f, hi),
+                )
             })
         })
         .collect();
@@ -190,14 +218,22 @@ fn each_parameter_moves_the_formation_the_way_the_physics_says() {
     let mut failures = Vec::new();
     for (kind, f, lo, hi, a, b) in &rows {
         let (ok, what) = match (*f, *kind) {
-            ("separation", _) => (b.radius_m > a.radius_m, "a wider separation widens the formation"),
-            ("force", _) => (b.trail_m > a.trail_m, "a larger force coefficient trails more"),
+            ("separation", _) => (
+                b.radius_m > a.radius_m,
+                "a wider separation widens the formation",
+            ),
+            ("force", _) => (
+                b.trail_m > a.trail_m,
+                "a larger force coefficient trails more",
+            ),
             ("stiffness", "hard") => (b.trail_m < a.trail_m, "stiffer links trail less"),
             ("mass", "soft") => (b.settle_s > a.settle_s, "heavier links settle more slowly"),
             _ => continue,
         };
         if !ok {
-            failures.push(format!("{kind} {f} {lo} → {hi}: not so: {what} ({a:?} → {b:?})"));
+            failures.push(format!(
+                "{kind} {f} {lo} → {hi}: not so: {what} ({a:?} → {b:?})"
+            ));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

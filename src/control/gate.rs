@@ -100,7 +100,7 @@ impl GatePassage {
         let margin = cfg.margin_hard_m;
         let clear = (b - a).norm() - 2.0 * gate.post_radius;
         let width = clear - 2.0 * margin;
-        if !(width >= 0.0) {
+        if width.is_nan() || width < 0.0 {
             return Err(GateTooNarrow {
                 posts: gate.posts,
                 clear_m: clear.max(0.0),

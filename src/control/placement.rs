@@ -239,9 +239,7 @@ pub fn place(
     let (follower, deficit) = ring
         .iter()
         .enumerate()
-        .filter_map(|(k, o)| {
-            worst(cfg, ground.start_m + o, obstacles, |_| true).map(|w| (k, w))
-        })
+        .filter_map(|(k, o)| worst(cfg, ground.start_m + o, obstacles, |_| true).map(|w| (k, w)))
         .max_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
         .map_or((0, (0.0, 0, 0.0)), |x| x);
     let (_, i, clear) = deficit;
@@ -282,10 +280,17 @@ mod tests {
         }
     }
 
-    fn run(obstacles: &[ObstacleView], start: [f64; 2], c: f64, n: usize) -> Result<(Placement, Vec<Vector2<f64>>), GroundError> {
+    fn run(
+        obstacles: &[ObstacleView],
+        start: [f64; 2],
+        c: f64,
+        n: usize,
+    ) -> Result<(Placement, Vec<Vector2<f64>>), GroundError> {
         let cfg = ControlConfig::default();
         let f = fence();
-        let names: Vec<String> = (0..obstacles.len()).map(|i| format!("obstacles[{i}]")).collect();
+        let names: Vec<String> = (0..obstacles.len())
+            .map(|i| format!("obstacles[{i}]"))
+            .collect();
         let fixed = vec![true; obstacles.len()];
         let g = Ground {
             start_m: Vector2::new(start[0], start[1]),
@@ -325,7 +330,10 @@ mod tests {
         let obstacles = [person(-1.0, -1.0 + 0.94)];
         let (pl, slots) = run(&obstacles, [-1.0, -1.0], 0.7, 2).unwrap();
         assert!(pl.turn_rad != 0.0, "{pl:?}");
-        assert!(min_clearance(&obstacles, [-1.0, -1.0], &slots) >= 0.3, "{slots:?}");
+        assert!(
+            min_clearance(&obstacles, [-1.0, -1.0], &slots) >= 0.3,
+            "{slots:?}"
+        );
     }
 
     #[test]
@@ -349,7 +357,10 @@ mod tests {
         let e = run(&tight, [0.0, 0.0], 0.7, 6).unwrap_err();
         let msg = e.to_string();
         assert!(matches!(e, GroundError::Slot { .. }), "{msg}");
-        assert!(msg.contains("follower") && msg.contains("obstacles["), "{msg}");
+        assert!(
+            msg.contains("follower") && msg.contains("obstacles["),
+            "{msg}"
+        );
     }
 
     #[test]

@@ -213,10 +213,7 @@ impl SwarmController {
     /// start and goal checked against the obstacles, the ring turned (or
     /// shrunk) so every take-off slot — and where it can, every landing
     /// slot — is clear. Call before [`SwarmController::with_gate`].
-    pub fn with_clear_ground(
-        mut self,
-        ground: &placement::Ground,
-    ) -> Result<Self, ControlError> {
+    pub fn with_clear_ground(mut self, ground: &placement::Ground) -> Result<Self, ControlError> {
         let pl = placement::place(
             &self.cfg,
             ground,
@@ -703,15 +700,11 @@ impl SwarmController {
             cfg.safety_speed_mps,
         );
         let step = prev.p + v * dt;
-        let step = self.gate.as_ref().map_or(step, |g| g.keep_between(prev.p, step));
-        let p = safety::safe_target(
-            prev.p,
-            step,
-            dt,
-            cfg.safety_speed_mps,
-            &self.discs,
-            fence,
-        );
+        let step = self
+            .gate
+            .as_ref()
+            .map_or(step, |g| g.keep_between(prev.p, step));
+        let p = safety::safe_target(prev.p, step, dt, cfg.safety_speed_mps, &self.discs, fence);
         // How far the reference is from where its link puts it, beyond the
         // deflection around obstacles: what the leader waits for.
         self.lag_m[i] = (p - slot_m - defl.offset_m()).norm();
@@ -899,8 +892,7 @@ impl SwarmController {
             out.targets_m.push(Vector3::new(sp.x, sp.y, z));
             out.ref_pos_m.push(Vector3::new(r.p.x, r.p.y, z));
             out.ref_vel_mps.push(Vector3::new(r.v.x, r.v.y, 0.0));
-            let (defl, stretch) =
-                ld.map_or((0.0, 0.0), |(l, d)| (d.offset_m().norm(), *l));
+            let (defl, stretch) = ld.map_or((0.0, 0.0), |(l, d)| (d.offset_m().norm(), *l));
             out.deflection_m.push(defl);
             out.stretch_m.push(stretch);
         }
@@ -971,9 +963,9 @@ fn end_stop(l: &LinkState, mass: f64, max_m: f64, w_rad_s: f64) -> Vector2<f64> 
 }
 
 /// A follower's velocity toward `target`, turned along the tangent of the
-/// first circle that blocks the straight way: an obstacle's keep-out (radius
-/// + margin of its kind + a little) or another drone's disc (`drones`, grown
-/// by the same little). It goes round on the side the target lies, unless
+/// first circle that blocks the straight way: an obstacle's keep-out (its
+/// radius, the margin of its kind and a little) or another drone's disc
+/// (`drones`, grown by the same little). It goes round on the side the target lies, unless
 /// that side's tangent runs straight into another circle (squeezed between
 /// a post and a parked drone): then the other way. The follower goes round
 /// stands, people and drones the leader passed instead of pressing against
