@@ -201,3 +201,113 @@ fn hard_flies_faster_than_soft_on_the_same_layout() {
 fn less(a: f64, b: f64) -> bool {
     a < b
 }
+
+/// A room like the paper's real flights: 5 × 5 m, start and goal in opposite
+/// corners (a 4.5 m diagonal), two followers, one person standing near the
+/// diagonal and one walking across it. Drawn from `seed` by rules about the
+/// room only (where people stand and walk), not about the controller.
+fn real_flight_room(seed: u64) -> Scene {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let (start, goal) = ([-1.6, -1.6], [1.6, 1.6]);
+    let on_diag = |f: f64, off: f64| {
+        // A point a fraction f along the diagonal, `off` metres to its left.
+        let (x, y) = (
+            start[0] + (goal[0] - start[0]) * f,
+            start[1] + (goal[1] - start[1]) * f,
+        );
+        let k = std::f64::consts::FRAC_1_SQRT_2;
+        [x - off * k, y + off * k]
+    };
+    let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+    let stand = on_diag(
+        rng.random_range(0.3..0.7),
+        side * rng.random_range(0.5..1.0),
+    );
+    // The walker crosses the diagonal square to it, 1 m each side.
+    let f = rng.random_range(0.3..0.7);
+    let (a, b) = (on_diag(f, -side), on_diag(f, side));
+    let speed = rng.random_range(0.3..0.5);
+    let t0 = rng.random_range(2.0..5.0);
+    let t1 = t0 + 2.0 / speed;
+    let text = format!(
+        r#"{{"version": 1, "name": "real-flight-room-{seed}",
+  "arena": {{"min": [-2.5, -2.5], "max": [2.5, 2.5], "ceiling": 2.5}}, "altitude": 1.0,
+  "start": [{}, {}], "goal": [{}, {}], "swarm": {{"followers": 2}},
+  "obstacles": [
+    {{"kind": "soft", "label": "human", "pos": [{}, {}], "radius": 0.25}},
+    {{"kind": "soft", "label": "human", "pos": [{}, {}], "radius": 0.25,
+      "path": [[0.0, {}, {}], [{t0}, {}, {}], [{t1}, {}, {}]]}}
+  ]}}"#,
+        start[0],
+        start[1],
+        goal[0],
+        goal[1],
+        stand[0],
+        stand[1],
+        a[0],
+        a[1],
+        a[0],
+        a[1],
+        a[0],
+        a[1],
+        b[0],
+        b[1]
+    );
+    Scene::from_json_str(&text, "real-flight-room").expect("a valid room")
+}
+
+/// Rooms like the paper's real flights (which lasted 12–17 s from take-off
+/// to landing), flown with the paper's soft set: every flight reaches the
+/// goal, keeps 0.3 m from every person (one walks across the way) and
+/// collides with nothing. The time to the goal is printed, with how many
+/// flights made it within 15 s (the pace target, not yet met on every
+/// room: a follower cut off by the walker is waited for). `MISSION_DUMP=DIR`
+/// writes the rooms.
+#[test]
+fn soft_swarms_fly_real_flight_rooms_safely() {
+    let runs: Vec<(String, Flight)> = (0..16u64)
+        .into_par_iter()
+        .map(|seed| {
+            let s = real_flight_room(seed);
+            if let Ok(dir) = std::env::var("MISSION_DUMP") {
+                let path = Path::new(&dir).join(format!("{}.json", s.name));
+                std::fs::write(path, serde_json::to_string_pretty(&s).expect("json"))
+                    .expect("dump");
+            }
+            let f = fly(&s, SOFT, &FlightConfig::default()).expect("the mission sets up");
+            (s.name.clone(), f)
+        })
+        .collect();
+    let mut bad = Vec::new();
+    for (name, f) in &runs {
+        let m = &f.metrics;
+        eprintln!(
+            "{name}: time to goal {:?} s, person clearance {:?} m, collisions {}",
+            m.time_to_goal_s, m.min_clearance_soft_m, m.collisions
+        );
+        if !f.succeeded() {
+            bad.push(format!("{name}: {:?}", f.failure));
+        }
+        if !m.min_clearance_soft_m.is_some_and(|c| c >= 0.3) {
+            bad.push(format!(
+                "{name}: {:?} m from a person",
+                m.min_clearance_soft_m
+            ));
+        }
+    }
+    let mut times: Vec<f64> = runs
+        .iter()
+        .filter_map(|(_, f)| f.metrics.time_to_goal_s)
+        .collect();
+    times.sort_by(f64::total_cmp);
+    eprintln!(
+        "real-flight rooms: {} of {} within 15 s; time to goal min {:.1} s, median {:.1} s, max {:.1} s",
+        times.iter().filter(|t| **t < 15.0).count(),
+        runs.len(),
+        times.first().copied().unwrap_or(f64::NAN),
+        times.get(times.len() / 2).copied().unwrap_or(f64::NAN),
+        times.last().copied().unwrap_or(f64::NAN),
+    );
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}

@@ -44,7 +44,9 @@ pub struct ControlConfig {
     /// How far ahead a moving obstacle's approach is anticipated by the APF (s).
     pub predict_s: f64,
     /// How far the drone lags its reference (s): the safety stage grows a
-    /// moving obstacle's keep-out disc by its approach speed × this.
+    /// moving obstacle's keep-out disc by its approach speed × this. The
+    /// DSL PID trails a moving setpoint by D/P = 0.5 s (a person walking up
+    /// behind a drone is that much nearer the drone than its reference).
     pub tracking_lag_s: f64,
     /// Cruise speed of the leader's reference (m/s).
     pub max_speed_mps: f64,
@@ -85,17 +87,14 @@ pub struct ControlConfig {
     /// 1 m/s; the paper's soft ones (m 5, k 0.5, c 0.7) about 0.64 m/s, as
     /// its real flights (0.6–0.7 m/s away from people).
     pub pace_c_per_rad: f64,
-    /// The leader waits for a stretched link: a follower's actual stretch
-    /// |Δx| beyond `stretch_free_frac` × c (more than its steady trail: it
-    /// is held back) lowers the leader's speed cap linearly, to zero at
-    /// `stretch_stop_frac` × c; the follower's link then pulls it back and
-    /// the leader goes on. No floor: the wait ends by the link's dynamics.
+    /// The leader waits for a follower that lags: a reference further than
+    /// `stretch_free_frac` × c from its slot (beyond its obstacle
+    /// deflection: its link's trail plus whatever holds it back) lowers the
+    /// leader's speed cap linearly, to zero at `stretch_stop_frac` × c. No
+    /// floor: the wait ends when the follower closes in, or when it is
+    /// stuck (held still, or not closing in while waited for, for 1.5 s).
     pub stretch_free_frac: f64,
     pub stretch_stop_frac: f64,
-    /// A follower's reference may outrun its slot by at most ω_n·|Δx| (its
-    /// link's own rejoin speed, ω_n = √(k/m)), and never less than
-    /// ω_n·rejoin_m: stiff links snap back, soft ones drift.
-    pub rejoin_m: f64,
     /// References repel each other within this fraction of the formation's
     /// spacing (the retrieved separation c for any swarm size): the drone
     /// spacing follows c.
@@ -138,7 +137,7 @@ impl Default for ControlConfig {
             clearance_hard_m: 0.10,
             clearance_soft_m: 0.34,
             predict_s: 0.5,
-            tracking_lag_s: 0.25,
+            tracking_lag_s: 0.5,
             max_speed_mps: 1.0,
             follower_max_speed_mps: 1.4,
             soft_speed_mps: 0.5,
@@ -171,7 +170,6 @@ impl Default for ControlConfig {
             pace_c_per_rad: 2.9,
             stretch_free_frac: 1.0,
             stretch_stop_frac: 2.0,
-            rejoin_m: 0.3,
             drone_sep_frac: 0.9,
             min_drone_gap_frac: 0.6,
             min_drone_gap_floor_m: 0.15,
@@ -252,7 +250,6 @@ impl ControlConfig {
             ("soft_link.gain", self.soft_link.gain),
             ("hard_link.gain", self.hard_link.gain),
             ("stretch_free_frac", self.stretch_free_frac),
-            ("rejoin_m", self.rejoin_m),
             ("drone_sep_frac", self.drone_sep_frac),
             ("min_drone_gap_frac", self.min_drone_gap_frac),
             ("min_drone_gap_floor_m", self.min_drone_gap_floor_m),

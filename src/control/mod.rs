@@ -24,9 +24,9 @@
 //! D/P = 0.5 s for the DSL PID) and, in a long cruise, winds up its position
 //! integral; the setpoint sent, `out.targets_m[i]`, is the reference less
 //! that integral's estimated pull (stage 8), so drones stop on their
-//! references instead of overshooting them. The
-//! gate's posts are only obstacles here: to make the swarm pass *between*
-//! them, a mission sends a point beyond the gate as an intermediate goal.
+//! references instead of overshooting them. Before the first tick a mission
+//! stands the formation on clear ground (`with_clear_ground`, see
+//! `placement`) and plans the gate passage (`with_gate`, see `gate`).
 //!
 //! # The laws (one tick)
 //! 1. **Leader** (`apf`): the paper's APF — unit attraction × 1.5, repulsion
@@ -44,29 +44,28 @@
 //!    last resort. Speed: cruise cap (1 m/s) × the waiting factor (3),
 //!    0.5 m/s near people, braking to the goal (≤ √(1.2·a·dist),
 //!    ≤ 1.5·dist); acceleration ≤ 2.5 m/s².
-//! 2. **Followers** (`impedance`, `formation`): slot oᵢ on a circle of radius
-//!    c (the retrieved separation) at 90° + 2πi/N. The follower's reference
-//!    is a virtual mass tied to its slot sᵢ = leader + oᵢ:
-//!    m·Δẍ + d·Δẋ + k·Δx = F_ext with Δx = reference − slot − deflection and
-//!    F_ext = −F·v_leader − m·a_leader: the leader's drag, F × its velocity as
-//!    in the paper's code (the formation trails by F·v/k), plus the inertial
-//!    force of the slot's accelerating frame. Integrated exactly (matrix
-//!    exponential, stable for every m, k, d > 0 at any rate). Stiff, light
-//!    links follow the leader's accelerations with overshoot; heavy, soft
-//!    links lag and smooth. Beyond `max_stretch_m` a damped end stop pulls
-//!    the link back (smoothly: a reference never jumps). A follower may
-//!    outrun its leader by at most √(k/m)·`rejoin_m`. Whatever the speed
-//!    cap, the guard and the safety stage change is written back into Δx
-//!    (an inelastic stop), so a blocked follower stretches its link and
-//!    rejoins with the link's own dynamics.
-//! 3. **The leader waits** for its links: its speed cap falls linearly from
-//!    full at `stretch_free_m` of stretch to `min_leader_speed_frac` of it
-//!    at `stretch_stop_m`, the stretch being the larger of the links'
-//!    actual |Δx| and the trail F·|v|/k its planned speed will cause. Soft
-//!    links (large F/k, slow) stretch more, so a soft swarm flies slower:
-//!    the hard/soft speed difference comes from the parameters through the
-//!    link dynamics. Separately, every drone is capped at `soft_speed_mps`
-//!    near soft obstacles (the obstacle kinds nearby, not the parameters).
+//! 2. **Followers** (`impedance`, `formation`, `gate`): slots on rings
+//!    around the leader (radius c, the retrieved separation; turned or
+//!    shrunk at take-off by `placement`), folded into columns that fit
+//!    between a gate's posts while the swarm passes it. Each follower has a
+//!    link, the paper's ODE m·Δẍ + d·Δẋ + k·Δx = −F·v_leader (plus a damped
+//!    end stop beyond `max_stretch_m`), integrated exactly (matrix
+//!    exponential, stable for every m, k, d > 0 at any rate) and driven by
+//!    the leader's motion alone: the constraints never write into it. Its
+//!    offset is where the follower should be: target = slot + Δx +
+//!    obstacle deflection. The reference tracks the target (its velocity
+//!    plus `goal_gain_per_s` × the way to go, at most the leader's cruise ×
+//!    follower_max / max_speed), round the first obstacle keep-out or other
+//!    drone's disc in the way (on a free side), through the gate's mouth
+//!    and never across the gate's line beside a post.
+//! 3. **Pace and waiting**: the leader cruises at `pace_c_per_rad` · c ·
+//!    √(k/m) (at most 1 m/s), so the steady trail F·v/k shrinks with k and
+//!    m and grows with F. It waits for a follower lagging more than
+//!    `stretch_free_frac` × c behind where its link puts it (full stop at
+//!    `stretch_stop_frac` × c), unless that follower is stuck (held still,
+//!    or not closing in while waited for, for 1.5 s). Separately, every
+//!    drone is capped at `soft_speed_mps` near people (the obstacle kinds
+//!    nearby, not the parameters).
 //! 4. **Obstacle links** (`obstacle_link`): within r_imp = 0.65 m of an
 //!    obstacle's surface a follower's target is pushed away by up to
 //!    gain·k_impF·r_imp (0.29 m for soft, half for hard) through a second

@@ -51,7 +51,7 @@ pub struct Ground<'a> {
     pub obstacles: &'a [ObstacleView],
     /// Per obstacle: it stands still (so the goal must be clear of it).
     pub fixed: &'a [bool],
-    /// Per obstacle: how an error names it ("obstacles[2]", "gate post 1").
+    /// Per obstacle: how an error names it (`obstacles[2]`, `gate post 1`).
     pub names: &'a [String],
     pub fence: &'a Fence,
 }
