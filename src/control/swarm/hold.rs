@@ -1,0 +1,101 @@
+//! Stage 8 (the drones' onboard integral, estimated and cancelled) and the
+//! hold before a high-level landing.
+
+use super::*;
+
+impl SwarmController {
+    /// Hold the swarm still before a high-level landing (after the goal was
+    /// reached): the references stop where they are and each drone is
+    /// brought to rest one onboard-integral pull (see [`OnboardIntegral`])
+    /// short of its reference, because a landing planned from where the
+    /// drone hovers hands it to a trajectory that the wound-up integral
+    /// then carries that pull further: so it lands on its reference.
+    /// `out.ref_pos_m` holds where each drone is held; `out.targets_m` the
+    /// setpoints (reference − 2 × pull), both made safe like any target.
+    pub fn hold_tick(&mut self, inp: &TickInput, out: &mut TickOutput) {
+        let (fence, dt, usable) = self.begin_tick(inp);
+        if !usable || !self.started {
+            self.write(out, &fence, inp.t_s, false);
+            return;
+        }
+        self.observe(inp, dt);
+        self.leader.v = Vector2::zeros();
+        for r in &mut self.followers {
+            r.v = Vector2::zeros();
+        }
+        let ratio = self.onboard.per_s;
+        let n = self.followers.len() + 1;
+        self.hold_pts.clear();
+        for i in 0..n {
+            let r = if i == 0 {
+                self.leader.p
+            } else {
+                self.followers[i - 1].p
+            };
+            let pull = self.onboard_i.get(i).copied().unwrap_or_default() * ratio;
+            self.gather(inp.obstacles, r);
+            let safe = |to: Vector2<f64>, discs: &[Disc]| {
+                safety::safe_target(r, to, 1.0, (to - r).norm(), discs, &fence)
+            };
+            self.hold_pts.push(safe(r - pull, &self.discs));
+            self.setpoints[i] = safe(r - pull * 2.0, &self.discs);
+        }
+        self.write(out, &fence, inp.t_s, true);
+        for (o, h) in out.ref_pos_m.iter_mut().zip(&self.hold_pts) {
+            o.x = h.x;
+            o.y = h.y;
+        }
+    }
+
+    /// Stage 8, first half: integrate what each drone's onboard controller
+    /// has integrated since the last tick, the setpoint it held minus its
+    /// position (trapezoid over the two measurements), clipped as it clips.
+    pub(super) fn observe(&mut self, inp: &TickInput, dt: f64) {
+        let n = self.followers.len() + 1;
+        self.onboard_i.resize(n, Vector2::zeros());
+        self.last_meas.resize(n, None);
+        let clip = self.onboard.clip_m_s;
+        for i in 0..n {
+            let meas = if i == 0 {
+                xy(&inp.leader.pos_m)
+            } else {
+                inp.followers.get(i - 1).and_then(|s| xy(&s.pos_m))
+            };
+            if let (Some(now), Some(before), Some(sp)) =
+                (meas, self.last_meas[i], self.setpoints.get(i))
+            {
+                let e = sp - (now + before) * 0.5;
+                let acc = (self.onboard_i[i] + e * dt).map(|v| v.clamp(-clip, clip));
+                if acc.x.is_finite() && acc.y.is_finite() {
+                    self.onboard_i[i] = acc;
+                }
+            }
+            self.last_meas[i] = meas;
+        }
+    }
+
+    /// Stage 8, second half: each setpoint is its reference less the pull
+    /// of the drone's onboard integral (`onboard.per_s` × the estimate), so
+    /// the drone settles on the reference instead of overshooting it; then
+    /// made safe from the reference (fence, obstacle keep-out discs).
+    pub(super) fn compensate(&mut self, inp: &TickInput, fence: &Fence) {
+        let ratio = self.onboard.per_s;
+        let n = self.followers.len() + 1;
+        self.setpoints.resize(n, Vector2::zeros());
+        for i in 0..n {
+            let r = if i == 0 {
+                self.leader
+            } else {
+                self.followers[i - 1]
+            };
+            let pull = self.onboard_i.get(i).copied().unwrap_or_default() * ratio;
+            if pull.norm() < 1e-9 {
+                self.setpoints[i] = r.p;
+                continue;
+            }
+            self.gather(inp.obstacles, r.p);
+            self.setpoints[i] =
+                safety::safe_target(r.p, r.p - pull, 1.0, pull.norm(), &self.discs, fence);
+        }
+    }
+}
