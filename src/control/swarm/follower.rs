@@ -44,7 +44,6 @@ impl SwarmController {
         i: usize,
         inp: &TickInput,
         fence: &Fence,
-        _leader_prev_m: Vector2<f64>,
         dt: f64,
     ) -> Ref {
         let cfg = self.cfg;

@@ -369,7 +369,7 @@ impl SwarmController {
         self.step_leader(inp, &fence, target, dt);
         self.fold_slots(goal.0, dt);
         for i in 0..self.followers.len() {
-            let r = self.step_follower(i, inp, &fence, leader_prev.p, dt);
+            let r = self.step_follower(i, inp, &fence, dt);
             self.staged.push(r);
         }
         for (r, s) in self.followers.iter_mut().zip(self.staged.drain(..)) {
