@@ -122,26 +122,15 @@ fn off_slot_at_landing_m(scene: &Scene, f: &Flight) -> (f64, usize) {
     let a = &scene.arena;
     let inside =
         |p: [f64; 2]| (0..2).all(|i| p[i] >= a.min[i] + m - 1e-9 && p[i] <= a.max[i] - m + 1e-9);
-    let mut bodies: Vec<([f64; 2], f64, f64)> = (0..scene.obstacles.len())
-        .map(|i| {
-            let o = &scene.obstacles[i];
-            let p = scene.obstacle_at(i, t);
-            let need = match o.kind {
-                ObstacleKind::Soft => 0.3,
-                ObstacleKind::Hard => cfg.margin_hard_m,
-            };
-            ([p.x, p.y], o.radius, need)
-        })
-        .collect();
-    if let Some(g) = &scene.gate {
-        for p in g.posts {
-            bodies.push((p, g.post_radius, cfg.margin_hard_m));
-        }
-    }
+    let need = |kind: ObstacleKind| match kind {
+        ObstacleKind::Soft => 0.3,
+        ObstacleKind::Hard => cfg.margin_hard_m,
+    };
+    let bodies = bodies_at(scene, t);
     let clear = |p: [f64; 2]| {
         bodies
             .iter()
-            .all(|(c, r, need)| (p[0] - c[0]).hypot(p[1] - c[1]) - r >= *need)
+            .all(|(c, r, kind)| (p[0] - c[0]).hypot(p[1] - c[1]) - r >= need(*kind))
     };
     let (mut worst, mut blocked) = (0.0f64, 0);
     for d in &samples[1..] {
@@ -157,6 +146,29 @@ fn off_slot_at_landing_m(scene: &Scene, f: &Flight) -> (f64, usize) {
         }
     }
     (worst, blocked)
+}
+
+/// Every obstacle at time `t_s` and the gate's posts (as stands): centre,
+/// radius, kind. From the scene alone.
+fn bodies_at(scene: &Scene, t_s: f64) -> Vec<([f64; 2], f64, ObstacleKind)> {
+    let mut bodies: Vec<_> = (0..scene.obstacles.len())
+        .map(|i| {
+            let p = scene.obstacle_at(i, t_s);
+            (
+                [p.x, p.y],
+                scene.obstacles[i].radius,
+                scene.obstacles[i].kind,
+            )
+        })
+        .collect();
+    if let Some(g) = &scene.gate {
+        bodies.extend(
+            g.posts
+                .iter()
+                .map(|p| (*p, g.post_radius, ObstacleKind::Hard)),
+        );
+    }
+    bodies
 }
 
 /// Where there is a gate between the start and the goal: the drones whose
@@ -213,23 +225,7 @@ fn missed_gate(scene: &Scene, f: &Flight) -> Vec<String> {
 /// (∞ when there is none of that kind).
 fn takeoff_clearance_m(scene: &Scene, f: &Flight) -> (f64, f64) {
     let (mut soft, mut hard) = (f64::INFINITY, f64::INFINITY);
-    let mut bodies: Vec<([f64; 2], f64, ObstacleKind)> = (0..scene.obstacles.len())
-        .map(|i| {
-            let p = scene.obstacle_at(i, 0.0);
-            (
-                [p.x, p.y],
-                scene.obstacles[i].radius,
-                scene.obstacles[i].kind,
-            )
-        })
-        .collect();
-    if let Some(g) = &scene.gate {
-        bodies.extend(
-            g.posts
-                .iter()
-                .map(|p| (*p, g.post_radius, ObstacleKind::Hard)),
-        );
-    }
+    let bodies = bodies_at(scene, 0.0);
     for d in &f.outcome.trajectory.samples[1..] {
         let Some(s) = d.first() else { continue };
         for (c, r, kind) in &bodies {

@@ -34,31 +34,17 @@ use impedancegpt::params::{ImpedanceParams, EXAMPLE_HARD, EXAMPLE_SOFT, HARD_RAN
 use impedancegpt::scene::Scene;
 use rayon::prelude::*;
 
-const ROOM_SOFT: &str = r#"{
-  "version": 1,
-  "name": "room-5x5-person",
-  "arena": { "min": [-2.5, -2.5], "max": [2.5, 2.5], "ceiling": 2.5 },
-  "altitude": 1.0,
-  "start": [-1.6, -1.6],
-  "goal": [1.6, 1.6],
-  "swarm": { "followers": 2 },
-  "obstacles": [
-    { "kind": "soft", "label": "human", "pos": [0.3, -0.6], "radius": 0.25 }
-  ]
-}"#;
-
-const ROOM_HARD: &str = r#"{
-  "version": 1,
-  "name": "room-5x5-stand",
-  "arena": { "min": [-2.5, -2.5], "max": [2.5, 2.5], "ceiling": 2.5 },
-  "altitude": 1.0,
-  "start": [-1.6, -1.6],
-  "goal": [1.6, 1.6],
-  "swarm": { "followers": 2 },
-  "obstacles": [
-    { "kind": "hard", "label": "cylindrical stand", "pos": [0.3, -0.4], "radius": 0.10 }
-  ]
-}"#;
+/// A 5 × 5 m room, a diagonal from (−1.6, −1.6) to (1.6, 1.6), two
+/// followers and one obstacle beside the way.
+fn room(name: &str, obstacle: &str) -> Scene {
+    let text = format!(
+        r#"{{"version": 1, "name": "{name}",
+  "arena": {{"min": [-2.5, -2.5], "max": [2.5, 2.5], "ceiling": 2.5}}, "altitude": 1.0,
+  "start": [-1.6, -1.6], "goal": [1.6, 1.6], "swarm": {{"followers": 2}},
+  "obstacles": [{obstacle}]}}"#
+    );
+    Scene::from_json_str(&text, name).expect("a valid room")
+}
 
 #[derive(Debug, Clone, Copy)]
 struct Shape {
@@ -164,12 +150,18 @@ fn each_parameter_moves_the_formation_the_way_the_physics_says() {
     let layouts = [
         (
             "soft",
-            Scene::from_json_str(ROOM_SOFT, "room-soft").expect("scene"),
+            room(
+                "room-5x5-person",
+                r#"{"kind": "soft", "label": "human", "pos": [0.3, -0.6], "radius": 0.25}"#,
+            ),
             EXAMPLE_SOFT,
         ),
         (
             "hard",
-            Scene::from_json_str(ROOM_HARD, "room-hard").expect("scene"),
+            room(
+                "room-5x5-stand",
+                r#"{"kind": "hard", "label": "cylindrical stand", "pos": [0.3, -0.4], "radius": 0.10}"#,
+            ),
             EXAMPLE_HARD,
         ),
     ];

@@ -151,56 +151,65 @@ pub fn place(
             .cloned()
             .unwrap_or_else(|| format!("obstacle {i}"))
     };
-    let point = |what, p: Vector2<f64>, fixed_only: bool| {
-        let only = |i: usize| !fixed_only || ground.fixed.get(i).copied().unwrap_or(true);
-        match worst(cfg, p, obstacles, only) {
-            Some((deficit, i, clear)) if deficit > 0.0 => Err(GroundError::Point {
+    let only = |fixed_only: bool| {
+        move |i: usize| !fixed_only || ground.fixed.get(i).copied().unwrap_or(true)
+    };
+    let point = |what, p: Vector2<f64>, fixed_only: bool| match worst(
+        cfg,
+        p,
+        obstacles,
+        only(fixed_only),
+    ) {
+        Some((deficit, i, clear)) if deficit > 0.0 => {
+            let kind = obstacles.get(i).map_or(ObstacleKind::Hard, |o| o.kind);
+            Err(GroundError::Point {
                 what,
                 x: p.x,
                 y: p.y,
                 obstacle: name(i),
-                kind: obstacles[i].kind,
+                kind,
                 clear_m: clear,
-                need_m: ground_clearance_m(cfg, obstacles[i].kind),
-            }),
-            _ => Ok(()),
+                need_m: ground_clearance_m(cfg, kind),
+            })
         }
+        _ => Ok(()),
     };
     point("start", ground.start_m, false)?;
     point("goal", ground.goal_m, true)?;
     if ring.is_empty() {
         return Ok(Placement::AS_IS);
     }
-    // A candidate's fit around one point: every slot clear of the obstacles
-    // and inside the fence; or, `clamped`, every slot clamped into the fence
-    // (as the controller flies it) clear of the obstacles and still `gap_m`
-    // (scaled) from the leader and from every other slot, so each can be
-    // reached.
-    let fits = |pl: &Placement, at: Vector2<f64>, fixed_only: bool, clamped: Option<bool>| {
-        let (clamped, spaced) = (clamped.is_some(), clamped == Some(true));
-        let only = |i: usize| !fixed_only || ground.fixed.get(i).copied().unwrap_or(true);
-        let slots: Vec<Vector2<f64>> = pl
-            .apply(ring)
-            .iter()
-            .map(|o| {
-                if clamped {
-                    ground.fence.clamp(at + o)
-                } else {
-                    at + o
-                }
-            })
-            .collect();
+    // How well a candidate fits around one point (see `Fit`).
+    let fit = |pl: &Placement, at: Vector2<f64>, fixed_only: bool| {
+        let clear = |p: &Vector2<f64>| {
+            worst(cfg, *p, obstacles, only(fixed_only)).is_none_or(|w| w.0 <= 0.0)
+        };
+        let slots: Vec<Vector2<f64>> = pl.apply(ring).iter().map(|o| at + o).collect();
+        if slots.iter().all(|p| inside(ground.fence, *p) && clear(p)) {
+            return Fit::Exact;
+        }
+        let clamped: Vec<Vector2<f64>> = slots.iter().map(|p| ground.fence.clamp(*p)).collect();
+        if !clamped.iter().all(clear) {
+            return Fit::None;
+        }
+        // Only a slot the fence moved can come too near the leader or
+        // another slot: the ring itself keeps them its spacing apart.
         let gap = gap_m * pl.scale;
-        slots.iter().enumerate().all(|(k, p)| {
-            worst(cfg, *p, obstacles, only).is_none_or(|w| w.0 <= 0.0)
-                && if !clamped {
-                    inside(ground.fence, *p)
-                } else {
-                    !spaced
-                        || ((p - at).norm() >= gap
-                            && slots[..k].iter().all(|q| (p - q).norm() >= gap))
-                }
-        })
+        let spaced = (0..clamped.len())
+            .filter(|&k| (clamped[k] - slots[k]).norm() > 1e-12)
+            .all(|k| {
+                let p = clamped[k];
+                (p - at).norm() >= gap
+                    && clamped
+                        .iter()
+                        .enumerate()
+                        .all(|(j, q)| j == k || (p - q).norm() >= gap)
+            });
+        if spaced {
+            Fit::Spaced
+        } else {
+            Fit::Crowded
+        }
     };
     let lo = min_scale(separation_m);
     let steps = (TURN_MAX_DEG / TURN_STEP_DEG) as i32;
@@ -215,45 +224,69 @@ pub fn place(
             }
         })
     });
-    let candidates: Vec<Placement> = candidates.collect();
-    let (start, goal) = (ground.start_m, ground.goal_m);
-    // From the best fit to the least: the start must be clear of obstacles
-    // in every tier; the goal only where some candidate allows it.
-    // Some(true): clamped into the fence and still spaced; Some(false):
-    // clamped, however crowded against the fence.
-    let (exact, spaced, crowded) = (None, Some(true), Some(false));
-    let tiers: [&dyn Fn(&Placement) -> bool; 6] = [
-        &|pl| fits(pl, start, false, exact) && fits(pl, goal, true, exact),
-        &|pl| fits(pl, start, false, exact) && fits(pl, goal, true, spaced),
-        &|pl| fits(pl, start, false, spaced) && fits(pl, goal, true, spaced),
-        &|pl| fits(pl, start, false, exact),
-        &|pl| fits(pl, start, false, spaced),
-        &|pl| fits(pl, start, false, crowded),
+    // Each candidate's fit at the start and at the goal, measured once; the
+    // first that fits both exactly wins at once (the ring as it is, usually).
+    let mut fits = Vec::new();
+    for pl in candidates {
+        let f = (
+            fit(&pl, ground.start_m, false),
+            fit(&pl, ground.goal_m, true),
+        );
+        if f == (Fit::Exact, Fit::Exact) {
+            return Ok(pl);
+        }
+        fits.push((pl, f));
+    }
+    // Then from the best fit to the least: the start must be clear of
+    // obstacles in every tier; the goal only where some candidate allows it.
+    use Fit::{Crowded, Exact, Spaced};
+    let tiers: [(Fit, Fit); 5] = [
+        (Exact, Spaced),
+        (Spaced, Spaced),
+        (Exact, Fit::None),
+        (Spaced, Fit::None),
+        (Crowded, Fit::None),
     ];
-    for ok in tiers {
-        if let Some(pl) = candidates.iter().find(|pl| ok(pl)) {
+    for (at_start, at_goal) in tiers {
+        if let Some((pl, _)) = fits
+            .iter()
+            .find(|(_, (s, g))| *s >= at_start && *g >= at_goal)
+        {
             return Ok(*pl);
         }
     }
-    // Name the first follower that cannot be cleared, as the ring stands.
-    let (follower, deficit) = ring
+    // Name the follower furthest from clear, as the ring stands.
+    let worst_slot = ring
         .iter()
         .enumerate()
         .filter_map(|(k, o)| worst(cfg, ground.start_m + o, obstacles, |_| true).map(|w| (k, w)))
-        .max_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
-        .map_or((0, (0.0, 0, 0.0)), |x| x);
-    let (_, i, clear) = deficit;
+        .max_by(|a, b| a.1 .0.total_cmp(&b.1 .0));
+    let (follower, (_, i, clear)) = worst_slot.unwrap_or((0, (0.0, 0, f64::INFINITY)));
+    let kind = obstacles.get(i).map_or(ObstacleKind::Hard, |o| o.kind);
     let p = ground.start_m + ring[follower];
     Err(GroundError::Slot {
         follower: follower + 1,
         x: p.x,
         y: p.y,
         obstacle: name(i),
-        kind: obstacles[i].kind,
+        kind,
         clear_m: clear,
-        need_m: ground_clearance_m(cfg, obstacles[i].kind),
+        need_m: ground_clearance_m(cfg, kind),
         min_separation_m: lo * separation_m,
     })
+}
+
+/// How a ring fits around a point, best first: every slot inside the fence
+/// and clear of the obstacles (`Exact`); clamped into the fence (as the
+/// controller flies it), clear, and each moved slot still the drone gap
+/// from the leader and the others, so it can be reached (`Spaced`);
+/// clamped and clear however crowded (`Crowded`); not clear (`None`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Fit {
+    None,
+    Crowded,
+    Spaced,
+    Exact,
 }
 
 #[cfg(test)]

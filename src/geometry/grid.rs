@@ -164,15 +164,10 @@ impl<const D: usize> Grid<D> {
         let r2 = prefilter_m2(radius_m);
         self.for_each_row_near(&q, radius_m, |row| {
             for &i in row {
-                let Some(p) = points.get(i as usize) else {
-                    continue;
-                };
-                let d2 = (p - q).norm_squared();
-                if d2 > r2 {
-                    continue;
-                }
-                let d = d2.sqrt();
-                if d <= radius_m {
+                if let Some(d) = points
+                    .get(i as usize)
+                    .and_then(|p| within(p, &q, r2, radius_m))
+                {
                     f(i as usize, d);
                 }
             }
@@ -202,15 +197,7 @@ impl<const D: usize> Grid<D> {
                     if j <= a {
                         continue;
                     }
-                    let Some(pb) = points.get(j) else {
-                        continue;
-                    };
-                    let d2 = (pb - pa).norm_squared();
-                    if d2 > r2 {
-                        continue;
-                    }
-                    let d = d2.sqrt();
-                    if d <= radius_m {
+                    if let Some(d) = points.get(j).and_then(|pb| within(pb, pa, r2, radius_m)) {
                         f(a, j, d);
                     }
                 }
@@ -270,6 +257,23 @@ impl<const D: usize> Grid<D> {
 /// without a square root, and the exact test `distance <= radius_m` decides
 /// the rest, so rounding in the square cannot drop a point at the radius.
 /// (`distance` is `norm_squared().sqrt()`, bit for bit `norm()`.)
+/// The distance from `p` to `q` when at most `radius_m` (`r2`: its
+/// [`prefilter_m2`], so the square root is taken only for candidates).
+#[inline]
+fn within<const D: usize>(
+    p: &SVector<f64, D>,
+    q: &SVector<f64, D>,
+    r2: f64,
+    radius_m: f64,
+) -> Option<f64> {
+    let d2 = (p - q).norm_squared();
+    if d2 > r2 {
+        return None;
+    }
+    let d = d2.sqrt();
+    (d <= radius_m).then_some(d)
+}
+
 fn prefilter_m2(radius_m: f64) -> f64 {
     radius_m * radius_m * (1.0 + 1e-12)
 }

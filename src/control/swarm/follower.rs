@@ -95,7 +95,7 @@ impl SwarmController {
         // gently, hard ones briskly). Near a person it slows as the leader
         // does, from the cruise speed (the drone must be able to brake to
         // the person's cap within the zone's width).
-        let cruise = cruise_speed_mps(&self.params, &cfg);
+        let cruise = self.cruise_mps;
         let near_person = apf::soft_speed_cap(&cfg, prev.p, cruise, &self.near);
         let cap = if near_person < cruise {
             near_person

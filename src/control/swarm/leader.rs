@@ -14,7 +14,7 @@ impl SwarmController {
     /// slows and waits for it.
     pub(super) fn watch_stuck(&mut self, dt: f64) {
         let free = self.cfg.stretch_free_frac * self.params.separation;
-        let leader_waits = self.leader.v.norm() < 0.05;
+        let leader_waits = self.leader.v.norm() < STUCK_RATE_MPS;
         for i in 0..self.followers.len() {
             let (lag, p) = (self.lag_m[i], self.followers[i].p);
             if lag <= free {
@@ -47,12 +47,7 @@ impl SwarmController {
         self.watch_stuck(dt);
 
         let cap = wait_cap(&self.params, &cfg, &self.lag_m, &self.stuck_s)
-            * apf::soft_speed_cap(
-                &cfg,
-                prev.p,
-                cruise_speed_mps(&self.params, &cfg),
-                inp.obstacles,
-            );
+            * apf::soft_speed_cap(&cfg, prev.p, self.cruise_mps, inp.obstacles);
         let v_des = self.planner.desired_velocity(
             &cfg,
             &LeaderInput {
@@ -116,8 +111,11 @@ pub fn cruise_speed_mps(p: &ImpedanceParams, cfg: &ControlConfig) -> f64 {
 /// is not waited for: the leader moving on moves its slot, which frees it.
 pub(super) const STUCK_AFTER_S: f64 = 1.5;
 
-/// … that is, less than 0.05 m/s on average over that time (m).
-pub(super) const STUCK_MOVE_M: f64 = 0.05 * STUCK_AFTER_S;
+/// Slower than this on average over that time is held still (m/s); a
+/// leader slower than this is waiting.
+const STUCK_RATE_MPS: f64 = 0.05;
+/// … so a reference that moved less than this in `STUCK_AFTER_S` (m).
+pub(super) const STUCK_MOVE_M: f64 = STUCK_RATE_MPS * STUCK_AFTER_S;
 
 /// The leader's waiting factor (0–1): 1 while every link is stretched less
 /// than `stretch_free_frac` × c, falling to 0 at `stretch_stop_frac` × c;

@@ -64,6 +64,8 @@ pub struct SwarmController {
     stuck_best_m: Vec<f64>,
     waited_s: Vec<f64>,
     stuck_s: Vec<f64>,
+    /// The leader's cruise speed its links allow (m/s; `cruise_speed_mps`).
+    cruise_mps: f64,
     sep_m: f64,
     /// The smallest distance the safety stage keeps between references.
     gap_m: f64,
@@ -181,6 +183,7 @@ impl SwarmController {
             waited_s: vec![0.0; followers],
             stuck_s: vec![0.0; followers],
             slots,
+            cruise_mps: cruise_speed_mps(&params, &cfg),
             sep_m,
             gap_m,
             link,
