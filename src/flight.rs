@@ -63,7 +63,10 @@ pub fn failure(
     if let Some(e) = fleet_error {
         Some(format!("the simulation failed: {e}"))
     } else if let Some(c) = fleet.first_collision() {
-        Some(format!("collision: {c}"))
+        Some(match &outcome.abort {
+            Some(a) => format!("collision: {c} (the mission had ended: {a})"),
+            None => format!("collision: {c}"),
+        })
     } else if metrics.collisions > 0 {
         Some(format!("{} collisions", metrics.collisions))
     } else if let Some(a) = &outcome.abort {

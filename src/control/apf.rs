@@ -13,21 +13,17 @@
 //! to the goal). Owns the planner's memory (circulation sides, stall window,
 //! wavefront grids); never touches followers.
 
+use super::config::tuning::{
+    DETOUR_FACTOR, DETOUR_M, D_MIN_M, ESCAPE_ATTRACTION, ESCAPE_TANGENT, GUARD_PUSH_OUT_PER_S,
+    PLAN_SLACK_TIGHT_M, PLAN_SLACK_WIDE_M, REPLAN_GOAL_MOVE_M, REPLAN_S, STALL_MIN_CAP_MPS,
+    SWEEP_S, SWEEP_STEPS,
+};
 use super::config::ControlConfig;
 use super::nav::{Blocker, NavGrid};
 use super::safety::Fence;
 use super::ObstacleView;
 use crate::params::ObstacleKind;
 use nalgebra::Vector2;
-
-/// Closest D is clamped here so the 1/D² term stays finite (m).
-const D_MIN_M: f64 = 0.02;
-/// Below this speed cap (m/s) the leader is held back on purpose, and the
-/// stall detector does not count its slow progress.
-const STALL_MIN_CAP_MPS: f64 = 0.3;
-/// Escape mode: circulation × this, attraction × `ESCAPE_ATTRACTION`.
-const ESCAPE_TANGENT: f64 = 3.0;
-const ESCAPE_ATTRACTION: f64 = 0.3;
 
 /// Clearance `D` of a point from obstacle `o`'s keep-out circle (radius +
 /// `margin_m`), less `predict_s` × the obstacle's approach speed; and the
@@ -82,7 +78,6 @@ pub fn guard_velocity<'a>(
     mut u: Vector2<f64>,
     near: impl IntoIterator<Item = &'a ObstacleView>,
 ) -> Vector2<f64> {
-    const PUSH_OUT_PER_S: f64 = 2.0;
     for o in near {
         let Some((d, n)) = clearance(p, o, cfg.margin_m(o.kind), 0.0) else {
             continue;
@@ -103,7 +98,7 @@ pub fn guard_velocity<'a>(
             rel = n * un_new + t * ut_new;
         }
         if d < 0.0 {
-            rel += n * (-d * PUSH_OUT_PER_S);
+            rel += n * (-d * GUARD_PUSH_OUT_PER_S);
         }
         u = rel + o.vel_mps;
     }
@@ -126,23 +121,6 @@ pub struct LeaderInput<'a> {
     pub waypoint: bool,
     pub fence: &'a Fence,
 }
-
-/// How often the wavefront field is rebuilt (s), and how far the goal may
-/// move before it is rebuilt early (m).
-const REPLAN_S: f64 = 0.2;
-const REPLAN_GOAL_MOVE_M: f64 = 0.05;
-/// Extra inflation of keep-out circles for the wavefront planner (m): it
-/// first looks for a way with room for the APF's repulsion (`WIDE`), and
-/// settles for a tight one (`TIGHT`) when there is none or it is a long detour.
-const PLAN_SLACK_WIDE_M: f64 = 0.2;
-const PLAN_SLACK_TIGHT_M: f64 = 0.05;
-/// A moving obstacle blocks the planner's grid along its next `SWEEP_S`
-/// seconds of motion, sampled in `SWEEP_STEPS` discs.
-const SWEEP_S: f64 = 2.0;
-const SWEEP_STEPS: usize = 4;
-/// The roomy way is taken unless it is longer than this × the tight way + `DETOUR_M`.
-const DETOUR_FACTOR: f64 = 1.3;
-const DETOUR_M: f64 = 0.5;
 
 /// The leader's planner memory.
 #[derive(Debug, Clone, Default)]

@@ -3,18 +3,52 @@
 //! safety margins, and the constants of this project's additions (obstacle
 //! link dynamics, the leader waiting for stretched links, the stall
 //! detector). `Default` gives the paper's values where the paper has one.
-//! Owns validation of the settings; nothing else. Pure.
+//! The stages' other constants (resolutions, step sizes, hysteresis, search
+//! limits) are in [`tuning`], so every tuning constant of the controller is
+//! in this file with its unit and reason. Owns validation of the settings;
+//! nothing else. Pure.
 
 use super::impedance::LinkParams;
 use crate::params::ObstacleKind;
 
-/// Dynamics and reach of the temporary link a drone forms with one kind of
-/// obstacle (see `obstacle_link`).
+/// How the temporary link a drone forms with one kind of obstacle (see
+/// `obstacle_link`) follows from the retrieved parameters.
+///
+/// The rule: an obstacle link is the retrieved leader–follower link sped up
+/// by `speedup` s, keeping its mass and its damping ratio (but never below
+/// [`MIN_OBSTACLE_DAMPING_RATIO`]):
+///
+/// m_obs = m,  k_obs = s²·k,  d_obs = s·max(d, 2ζ_min·√(k·m)).
+///
+/// So its natural frequency is s·√(k/m) and its damping ratio
+/// max(d/(2√(k·m)), ζ_min). The link's time scale is the swarm's own: slow,
+/// heavy links (which also fly slowly, see `pace_c_per_rad`) swerve slowly
+/// and gently; stiff, light ones quickly. Every retrieved m, k, d therefore
+/// shapes the deflection too, and a database tuned by simulation tunes it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ObstacleLinkConfig {
-    pub link: LinkParams,
+pub struct ObstacleLinkRule {
+    /// Natural frequency of the obstacle link over the retrieved link's (—).
+    pub speedup: f64,
     /// Static deflection as a fraction of k_impF·r_imp (1 → up to 0.29 m).
     pub gain: f64,
+}
+
+/// The smallest damping ratio an obstacle link gets (—): below 0.5 its
+/// deflection overshoots the demand by more than 16 % and swings back toward
+/// the obstacle it has just avoided.
+pub const MIN_OBSTACLE_DAMPING_RATIO: f64 = 0.5;
+
+impl ObstacleLinkRule {
+    /// The obstacle link for the retrieved link `l` (see the rule above).
+    pub fn link(&self, l: &LinkParams) -> LinkParams {
+        let s = self.speedup;
+        let critical = 2.0 * (l.stiffness * l.mass).sqrt();
+        LinkParams {
+            mass: l.mass,
+            stiffness: s * s * l.stiffness,
+            damping: s * l.damping.max(MIN_OBSTACLE_DAMPING_RATIO * critical),
+        }
+    }
 }
 
 /// Every constant of the control laws. SI units; see each field.
@@ -71,8 +105,14 @@ pub struct ControlConfig {
     pub r_imp_m: f64,
     /// Obstacle-link deflection factor k_impF (paper: 0.45).
     pub k_imp_f: f64,
-    pub soft_link: ObstacleLinkConfig,
-    pub hard_link: ObstacleLinkConfig,
+    /// The obstacle links' rule per kind. Soft: 4× the retrieved link's
+    /// natural frequency (the paper's soft set, √(0.5/5) = 0.32 rad/s, gives
+    /// 1.3 rad/s: the swerve builds over the second or so a drone takes to
+    /// pass a person at 0.5 m/s); the full k_impF·r_imp deflection. Hard:
+    /// 8× (a stand's link is twice as quick as a person's in the same
+    /// swarm: rigid compliance) and half the deflection.
+    pub soft_link: ObstacleLinkRule,
+    pub hard_link: ObstacleLinkRule,
     /// Beyond this stretch of a follower's link (m) an end stop engages: an
     /// extra spring of natural frequency `end_stop_rad_s`, critically damped
     /// outward, pulls the follower back smoothly (no jump).
@@ -102,8 +142,11 @@ pub struct ControlConfig {
     /// The safety stage keeps references at least this fraction of the
     /// formation's spacing apart …
     pub min_drone_gap_frac: f64,
-    /// … and never less than this (m): 0.1 m is a collision, and the drones
-    /// track their references to a few centimetres.
+    /// … and never less than this (m): 0.1 m is a collision, the drones
+    /// track their references to a few centimetres, and the mission's
+    /// setpoint guard holds two setpoints at 0.15 m
+    /// (`MissionConfig::guard_min_separation_m`): 2 cm more, so the guard
+    /// only ever catches a controller fault.
     pub min_drone_gap_floor_m: f64,
     /// Gain of the drone–drone repulsion (1/s).
     pub k_sep_per_s: f64,
@@ -149,20 +192,12 @@ impl Default for ControlConfig {
             goal_fade_m: 0.5,
             r_imp_m: 0.65,
             k_imp_f: 0.45,
-            soft_link: ObstacleLinkConfig {
-                link: LinkParams {
-                    mass: 2.0,
-                    stiffness: 3.0,
-                    damping: 4.0,
-                },
+            soft_link: ObstacleLinkRule {
+                speedup: 4.0,
                 gain: 1.0,
             },
-            hard_link: ObstacleLinkConfig {
-                link: LinkParams {
-                    mass: 0.5,
-                    stiffness: 20.0,
-                    damping: 6.0,
-                },
+            hard_link: ObstacleLinkRule {
+                speedup: 8.0,
                 gain: 0.5,
             },
             max_stretch_m: 0.8,
@@ -172,7 +207,7 @@ impl Default for ControlConfig {
             stretch_stop_frac: 2.0,
             drone_sep_frac: 0.9,
             min_drone_gap_frac: 0.6,
-            min_drone_gap_floor_m: 0.15,
+            min_drone_gap_floor_m: 0.17,
             k_sep_per_s: 3.0,
             geofence_margin_m: 0.10,
             fence_brake_per_s: 2.0,
@@ -200,6 +235,14 @@ impl ControlConfig {
         match kind {
             ObstacleKind::Hard => self.margin_hard_m,
             ObstacleKind::Soft => self.margin_soft_m,
+        }
+    }
+
+    /// The obstacle-link rule for an obstacle kind.
+    pub fn obstacle_link(&self, kind: ObstacleKind) -> &ObstacleLinkRule {
+        match kind {
+            ObstacleKind::Hard => &self.hard_link,
+            ObstacleKind::Soft => &self.soft_link,
         }
     }
 
@@ -233,6 +276,8 @@ impl ControlConfig {
             ("max_stretch_m", self.max_stretch_m),
             ("end_stop_rad_s", self.end_stop_rad_s),
             ("leash_m", self.leash_m),
+            ("soft_link.speedup", self.soft_link.speedup),
+            ("hard_link.speedup", self.hard_link.speedup),
             ("fence_brake_per_s", self.fence_brake_per_s),
             ("stall_window_s", self.stall_window_s),
         ];
@@ -308,20 +353,117 @@ impl ControlConfig {
                 return bad(field, c, "must not exceed the APF margin of its kind");
             }
         }
-        for (name, l) in [
-            ("soft_link", self.soft_link.link),
-            ("hard_link", self.hard_link.link),
-        ] {
-            if let Err(e) = l.validate() {
-                return Err(ConfigError {
-                    field: name,
-                    value: e.value,
-                    why: "link mass, stiffness and damping must be > 0",
-                });
-            }
-        }
         Ok(())
     }
+}
+
+/// The constants of the control stages that are not settings (resolutions,
+/// step sizes, hysteresis, search limits), each with its unit and reason,
+/// by stage: every tuning constant of the controller is in this file.
+pub mod tuning {
+    // The leader's planner (`apf`).
+
+    /// Closest D is clamped here so the 1/D² term stays finite (m).
+    pub const D_MIN_M: f64 = 0.02;
+    /// Below this speed cap (m/s) the leader is held back on purpose, and the
+    /// stall detector does not count its slow progress.
+    pub const STALL_MIN_CAP_MPS: f64 = 0.3;
+    /// Escape mode: circulation × this, attraction × `ESCAPE_ATTRACTION`.
+    pub const ESCAPE_TANGENT: f64 = 3.0;
+    pub const ESCAPE_ATTRACTION: f64 = 0.3;
+    /// How often the wavefront field is rebuilt (s), and how far the goal may
+    /// move before it is rebuilt early (m).
+    pub const REPLAN_S: f64 = 0.2;
+    pub const REPLAN_GOAL_MOVE_M: f64 = 0.05;
+    /// Extra inflation of keep-out circles for the wavefront planner (m): it
+    /// first looks for a way with room for the APF's repulsion (`WIDE`), and
+    /// settles for a tight one (`TIGHT`) when there is none or it is a long detour.
+    pub const PLAN_SLACK_WIDE_M: f64 = 0.2;
+    pub const PLAN_SLACK_TIGHT_M: f64 = 0.05;
+    /// A moving obstacle blocks the planner's grid along its next `SWEEP_S`
+    /// seconds of motion, sampled in `SWEEP_STEPS` discs.
+    pub const SWEEP_S: f64 = 2.0;
+    pub const SWEEP_STEPS: usize = 4;
+    /// The roomy way is taken unless it is longer than this × the tight way + `DETOUR_M`.
+    pub const DETOUR_FACTOR: f64 = 1.3;
+    pub const DETOUR_M: f64 = 0.5;
+    /// The velocity guard pushes a reference already inside a keep-out
+    /// circle back out at this rate × its depth (1/s): out of a 5 cm
+    /// intrusion at 0.1 m/s, gently, so the push cannot throw it into the
+    /// next obstacle.
+    pub const GUARD_PUSH_OUT_PER_S: f64 = 2.0;
+
+    // The leader's wavefront grid (`nav`).
+
+    /// Finest cell (m); coarser when the arena would need more than
+    /// `MAX_CELLS_PER_AXIS` cells along an axis.
+    pub const CELL_M: f64 = 0.05;
+    pub const MAX_CELLS_PER_AXIS: usize = 160;
+    /// How far along the descent the carrot may be sought (cells).
+    pub const LOOKAHEAD_CELLS: usize = 120;
+
+    // The followers' own way round (`swarm::follower`).
+
+    /// A follower's detour plans round each circle grown by this (m): it
+    /// passes a keep-out with a little room instead of grazing it.
+    pub const DETOUR_SLACK_M: f64 = 0.05;
+
+    // The gate passage (`gate`).
+
+    /// The leader counts as at the approach point within this distance (m).
+    pub const ARRIVE_M: f64 = 0.25;
+    /// A leader outside the opening is first brought this far before the gate
+    /// on its centre line (m).
+    pub const BEFORE_M: f64 = 0.3;
+    /// The approach point keeps this much more than an obstacle's keep-out (m).
+    pub const WAYPOINT_SLACK_M: f64 = 0.05;
+    /// On the centre line the leader aims this far ahead of itself (m): far
+    /// enough that the approach gain (1.5/s) never slows a 1 m/s cruise.
+    pub const LOOKAHEAD_M: f64 = 1.0;
+    /// Step along the centre line when checking it is clear (m).
+    pub const LINE_STEP_M: f64 = 0.05;
+
+    // Clear ground (`placement`).
+
+    /// Turning step of the ring (degrees) and the largest turn tried either way.
+    pub const TURN_STEP_DEG: f64 = 5.0;
+    pub const TURN_MAX_DEG: f64 = 180.0;
+    /// Scales tried between 1 and the kind's smallest separation / c.
+    pub const SHRINK_STEPS: usize = 8;
+    /// A displaced follower's take-off spot is searched on circles around its
+    /// (fenced) slot this fraction of the drone spacing apart (—), …
+    pub const SPOT_STEP_FRAC: f64 = 0.5;
+    /// … out to this many spacings (—): far enough for every slot of a
+    /// 1000-follower formation that a wall cuts in half.
+    pub const SPOT_MAX_SPACINGS: usize = 60;
+
+    // The leader's wait (`swarm::leader`).
+
+    /// Waiting helps a follower that is catching up; one held still for
+    /// `STUCK_AFTER_S` (see `watch_stuck`: behind a person, against the fence)
+    /// is not waited for: the leader moving on moves its slot, which frees it.
+    pub const STUCK_AFTER_S: f64 = 1.5;
+    /// Slower than this on average over that time is held still (m/s); a
+    /// leader slower than this is waiting.
+    pub const STUCK_RATE_MPS: f64 = 0.05;
+    /// … so a reference that moved less than this in `STUCK_AFTER_S` (m).
+    pub const STUCK_MOVE_M: f64 = STUCK_RATE_MPS * STUCK_AFTER_S;
+    /// The leader waits for the `⌈N / WAIT_RANK_PER⌉`-th most stretched of its
+    /// N followers (—): for up to 10 followers the most stretched one, as a
+    /// ring of links should; in a large swarm the formation's pace is not held
+    /// to its single worst straggler among hundreds (each catches up on its own
+    /// at the follower's catch-up speed, and one held still is stuck anyway).
+    pub const WAIT_RANK_PER: usize = 10;
+
+    // Right of way between drones (`swarm::separation`).
+
+    /// The leader's keep-out from its followers, as a fraction of `gap_m`
+    /// (and a follower's from those that give way to it).
+    pub const LEADER_GAP_FRAC: f64 = 0.6;
+    /// A follower lagging its place by this many separations c more than
+    /// another has right of way over it (—): half a slot spacing, so two drones
+    /// on or near their slots keep the symmetric repulsion.
+    pub const YIELD_LAG_FRAC: f64 = 0.5;
 }
 
 #[cfg(test)]

@@ -10,23 +10,11 @@
 //! and out, so slots move smoothly. Owns the passage's geometry and stage;
 //! pure (positions in, waypoints and slot offsets out).
 
+use super::config::tuning::{ARRIVE_M, BEFORE_M, LINE_STEP_M, LOOKAHEAD_M, WAYPOINT_SLACK_M};
 use super::config::ControlConfig;
 use super::ObstacleView;
 use crate::scene::Gate;
 use nalgebra::Vector2;
-
-/// The leader counts as at the approach point within this distance (m).
-const ARRIVE_M: f64 = 0.25;
-/// A leader outside the opening is first brought this far before the gate
-/// on its centre line (m).
-const BEFORE_M: f64 = 0.3;
-/// The approach point keeps this much more than an obstacle's keep-out (m).
-const WAYPOINT_SLACK_M: f64 = 0.05;
-/// On the centre line the leader aims this far ahead of itself (m): far
-/// enough that the approach gain (1.5/s) never slows a 1 m/s cruise.
-const LOOKAHEAD_M: f64 = 1.0;
-/// Step along the centre line when checking it is clear (m).
-const LINE_STEP_M: f64 = 0.05;
 
 /// Where the leader is in the passage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -69,7 +69,9 @@
 //! 4. **Obstacle links** (`obstacle_link`): within r_imp = 0.65 m of an
 //!    obstacle's surface a follower's target is pushed away by up to
 //!    gain·k_impF·r_imp (0.29 m for soft, half for hard) through a second
-//!    ODE per kind (soft: heavy and slow; hard: light and quick).
+//!    ODE per kind, derived from the retrieved link by `ObstacleLinkRule`
+//!    (its mass and damping ratio, 4× its natural frequency for people, 8×
+//!    for stands).
 //! 5. **Separation**: references repel within `drone_sep_frac` × the
 //!    formation's spacing (c; found with `geometry::Grid`, so a tick is
 //!    O(N)); the leader has right of way.
@@ -105,7 +107,7 @@ pub mod placement;
 pub mod safety;
 mod swarm;
 
-pub use config::{ConfigError, ControlConfig, ObstacleLinkConfig};
+pub use config::{ConfigError, ControlConfig, ObstacleLinkRule, MIN_OBSTACLE_DAMPING_RATIO};
 pub use swarm::SwarmController;
 
 use crate::params::ObstacleKind;

@@ -8,20 +8,15 @@
 //! safety stage still decide how the leader moves. Allocation-free once its
 //! buffers have grown.
 
+use super::config::tuning::{CELL_M, LOOKAHEAD_CELLS, MAX_CELLS_PER_AXIS};
 use super::safety::Fence;
 use nalgebra::Vector2;
 
-/// Finest cell (m); coarser when the arena would need more than
-/// `MAX_CELLS_PER_AXIS` cells along an axis.
-const CELL_M: f64 = 0.05;
-const MAX_CELLS_PER_AXIS: usize = 160;
 /// Dial's algorithm costs: orthogonal and diagonal steps (≈ 1 : √2).
 const COST_STRAIGHT: u32 = 2;
 const COST_DIAGONAL: u32 = 3;
 const BUCKETS: usize = 4;
 const UNREACHED: u32 = u32::MAX;
-/// How far along the descent the carrot may be sought (cells).
-const LOOKAHEAD_CELLS: usize = 120;
 
 /// A disc the planner must route around (centre, inflated radius).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -2,14 +2,16 @@
 //! an obstacle's surface, a drone's target is pushed away from it. The push a
 //! drone at surface distance D asks for is gain·k_impF·r_imp·(1 − D/r_imp),
 //! pointing away (at most k_impF·r_imp ≈ 0.29 m with the paper's constants);
-//! the deflection follows it through a mass–spring–damper per obstacle kind
-//! (soft: heavy and slow, so the swerve is large and gentle; hard: light and
-//! stiff, so it is small and quick), and relaxes back to zero, so the drone
-//! rejoins its slot, once the obstacle is out of reach. Owns the demand law
+//! the deflection follows it through a mass–spring–damper per obstacle kind,
+//! derived from the retrieved link by [`super::ObstacleLinkRule`] (the same mass and
+//! damping ratio, a natural frequency 4× the retrieved one's for people, 8×
+//! for stands: a person's swerve is larger and gentler, a stand's smaller and
+//! quicker), and relaxes back to zero, so the drone rejoins its slot, once
+//! the obstacle is out of reach. Owns the demand law
 //! and the deflection state; safety and avoidance guarantees live elsewhere.
 
 use super::config::ControlConfig;
-use super::impedance::{LinkError, LinkModel, LinkState};
+use super::impedance::{LinkError, LinkModel, LinkParams, LinkState};
 use super::ObstacleView;
 use crate::params::ObstacleKind;
 use nalgebra::Vector2;
@@ -49,10 +51,12 @@ pub struct Demand {
 }
 
 impl ObstacleLinks {
-    pub fn new(cfg: &ControlConfig, dt_s: f64) -> Result<Self, LinkError> {
+    /// The links a swarm flying the retrieved link `retrieved` forms with
+    /// obstacles, discretised for `dt_s`.
+    pub fn new(cfg: &ControlConfig, retrieved: &LinkParams, dt_s: f64) -> Result<Self, LinkError> {
         Ok(ObstacleLinks {
-            soft: LinkModel::new(cfg.soft_link.link, dt_s)?,
-            hard: LinkModel::new(cfg.hard_link.link, dt_s)?,
+            soft: LinkModel::new(cfg.soft_link.link(retrieved), dt_s)?,
+            hard: LinkModel::new(cfg.hard_link.link(retrieved), dt_s)?,
             soft_gain: cfg.soft_link.gain,
             hard_gain: cfg.hard_link.gain,
             r_imp_m: cfg.r_imp_m,
@@ -62,6 +66,14 @@ impl ObstacleLinks {
 
     pub fn dt_s(&self) -> f64 {
         self.soft.dt_s()
+    }
+
+    /// The link formed with obstacles of `kind`.
+    pub fn params(&self, kind: ObstacleKind) -> &LinkParams {
+        match kind {
+            ObstacleKind::Soft => self.soft.params(),
+            ObstacleKind::Hard => self.hard.params(),
+        }
     }
 
     /// The largest static deflection an obstacle of `kind` asks for (m).
@@ -126,6 +138,7 @@ impl ObstacleLinks {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::{ImpedanceParams, EXAMPLE_HARD, EXAMPLE_SOFT};
 
     fn view(kind: ObstacleKind, radius_m: f64) -> ObstacleView {
         ObstacleView {
@@ -136,42 +149,114 @@ mod tests {
         }
     }
 
-    /// Settle against a fixed obstacle; return (final deflection, time to 90 %).
-    fn settle(kind: ObstacleKind) -> (f64, f64) {
+    fn link(p: &ImpedanceParams) -> LinkParams {
+        LinkParams {
+            mass: p.mass,
+            stiffness: p.stiffness,
+            damping: p.damping,
+        }
+    }
+
+    /// Settle against a fixed obstacle; return (final deflection, time to 90 %,
+    /// largest deflection on the way).
+    fn settle(kind: ObstacleKind, p: &ImpedanceParams) -> (f64, f64, f64) {
         let cfg = ControlConfig::default();
-        let links = ObstacleLinks::new(&cfg, 1.0 / 48.0).unwrap();
+        let links = ObstacleLinks::new(&cfg, &link(p), 1.0 / 48.0).unwrap();
         let o = view(kind, 0.1);
         let p = Vector2::new(0.1, 0.0); // on the surface
         let mut d = Deflection::default();
         let mut demand = Demand::default();
         links.add_demand(p, &o, &mut demand);
         let target = demand.soft_m.norm() + demand.hard_m.norm();
-        let mut t90 = f64::NAN;
-        for k in 0..48 * 30 {
+        let (mut t90, mut peak) = (f64::NAN, 0.0f64);
+        for k in 0..48 * 60 {
             links.step(&mut d, &demand);
+            peak = peak.max(d.offset_m().norm());
             if t90.is_nan() && d.offset_m().norm() >= 0.9 * target {
                 t90 = k as f64 / 48.0;
             }
         }
-        (d.offset_m().norm(), t90)
+        (d.offset_m().norm(), t90, peak)
     }
 
     #[test]
     fn soft_deflection_is_larger_and_slower_than_hard() {
-        let (soft, t_soft) = settle(ObstacleKind::Soft);
-        let (hard, t_hard) = settle(ObstacleKind::Hard);
+        for p in [EXAMPLE_SOFT, EXAMPLE_HARD] {
+            let (soft, t_soft, _) = settle(ObstacleKind::Soft, &p);
+            let (hard, t_hard, _) = settle(ObstacleKind::Hard, &p);
+            assert!(
+                (soft - 0.45 * 0.65).abs() < 1e-3,
+                "soft settles at k_impF·r_imp: {soft}"
+            );
+            assert!(soft > 1.5 * hard, "soft {soft} vs hard {hard}");
+            assert!(t_soft > 1.5 * t_hard, "soft {t_soft} s vs hard {t_hard} s");
+        }
+    }
+
+    /// The rule: the retrieved mass and damping ratio (at least 0.5), the
+    /// natural frequency sped up per kind.
+    #[test]
+    fn obstacle_links_follow_the_retrieved_link() {
+        let cfg = ControlConfig::default();
+        let l = link(&EXAMPLE_SOFT);
+        let o = cfg.soft_link.link(&l);
+        let omega = |l: &LinkParams| (l.stiffness / l.mass).sqrt();
+        let zeta = |l: &LinkParams| l.damping / (2.0 * (l.stiffness * l.mass).sqrt());
+        assert_eq!(o.mass, l.mass);
+        assert!((omega(&o) - 4.0 * omega(&l)).abs() < 1e-12);
+        assert!((zeta(&o) - zeta(&l).max(0.5)).abs() < 1e-12);
+        // A well-damped link keeps its damping ratio.
+        let damped = LinkParams {
+            damping: 3.0 * l.damping,
+            ..l
+        };
+        assert!((zeta(&cfg.soft_link.link(&damped)) - zeta(&damped)).abs() < 1e-12);
+    }
+
+    /// Heavier retrieved links swerve more slowly; stiffer ones more quickly;
+    /// more damping overshoots less.
+    #[test]
+    fn the_retrieved_parameters_shape_the_deflection() {
+        let t = |p: ImpedanceParams| settle(ObstacleKind::Soft, &p).1;
+        let heavy = ImpedanceParams {
+            mass: 7.0,
+            ..EXAMPLE_SOFT
+        };
+        let light = ImpedanceParams {
+            mass: 3.0,
+            ..EXAMPLE_SOFT
+        };
+        assert!(t(heavy) > t(light), "{} vs {}", t(heavy), t(light));
+        let stiff = ImpedanceParams {
+            stiffness: 0.9,
+            ..EXAMPLE_SOFT
+        };
+        let limp = ImpedanceParams {
+            stiffness: 0.1,
+            ..EXAMPLE_SOFT
+        };
+        assert!(t(stiff) < t(limp), "{} vs {}", t(stiff), t(limp));
+        let peak = |p: ImpedanceParams| settle(ObstacleKind::Hard, &p).2;
+        let loose = ImpedanceParams {
+            damping: 3.0,
+            ..EXAMPLE_HARD
+        };
+        let firm = ImpedanceParams {
+            damping: 5.0,
+            ..EXAMPLE_HARD
+        };
         assert!(
-            (soft - 0.45 * 0.65).abs() < 1e-3,
-            "soft settles at k_impF·r_imp: {soft}"
+            peak(loose) > peak(firm),
+            "{} vs {}",
+            peak(loose),
+            peak(firm)
         );
-        assert!(soft > 1.5 * hard, "soft {soft} vs hard {hard}");
-        assert!(t_soft > 2.0 * t_hard, "soft {t_soft} s vs hard {t_hard} s");
     }
 
     #[test]
     fn out_of_reach_asks_nothing_and_relaxes_to_zero() {
         let cfg = ControlConfig::default();
-        let links = ObstacleLinks::new(&cfg, 1.0 / 48.0).unwrap();
+        let links = ObstacleLinks::new(&cfg, &link(&EXAMPLE_SOFT), 1.0 / 48.0).unwrap();
         let o = view(ObstacleKind::Soft, 0.25);
         let mut demand = Demand::default();
         links.add_demand(Vector2::new(0.25 + 0.66, 0.0), &o, &mut demand);

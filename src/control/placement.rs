@@ -7,19 +7,23 @@
 //! stays inside the geofence). The same turn and scale are chosen so the ring
 //! also fits around the goal when one exists; the formation keeps them for
 //! the whole mission (slots are fixed in the world frame). Otherwise the
-//! scene is refused, naming the follower and the obstacle. Pure.
+//! scene is refused, naming the follower and the obstacle.
+//!
+//! Where the formation is wider than the room around the start (a large
+//! swarm by a wall), the slots the fence cuts off cannot be taken off from:
+//! those followers take off from the nearest free spot inside the fence
+//! instead ([`takeoff_spots`]), a spot clear of every obstacle and spaced
+//! from every other drone as the formation spaces them, and join their slots
+//! as the leader moves off. Pure.
 
+use super::config::tuning::{
+    SHRINK_STEPS, SPOT_MAX_SPACINGS, SPOT_STEP_FRAC, TURN_MAX_DEG, TURN_STEP_DEG,
+};
 use super::config::ControlConfig;
 use super::safety::Fence;
 use super::ObstacleView;
 use crate::params::{ObstacleKind, HARD_RANGES, SOFT_RANGES};
 use nalgebra::{Rotation2, Vector2};
-
-/// Turning step of the ring (degrees) and the largest turn tried either way.
-const TURN_STEP_DEG: f64 = 5.0;
-const TURN_MAX_DEG: f64 = 180.0;
-/// Scales tried between 1 and the kind's smallest separation / c.
-const SHRINK_STEPS: usize = 8;
 
 /// How the ring is placed: turned by `turn_rad` (counter-clockwise) and
 /// scaled by `scale` (≤ 1).
@@ -88,6 +92,14 @@ pub enum GroundError {
         need_m: f64,
         min_separation_m: f64,
     },
+    /// A follower whose slot lies outside the fence found no free take-off
+    /// spot inside it.
+    #[error(
+        "follower {follower} has no free take-off spot inside the arena near its slot \
+         ({x:.2}, {y:.2}): the formation is wider than the room around the start; move \
+         the start away from the walls or fly fewer followers"
+    )]
+    NoSpot { follower: usize, x: f64, y: f64 },
 }
 
 /// The clearance a drone standing (or taking off) next to an obstacle of
@@ -276,6 +288,82 @@ pub fn place(
     })
 }
 
+/// Where each follower takes off, given its slot offsets `ring` (placed)
+/// around the start: at its slot where that lies inside the fence; otherwise
+/// at the nearest spot inside it that is clear of every obstacle and at
+/// least `spacing_m` from the leader and every other follower's spot,
+/// searched on circles around the fenced slot. Deterministic; O(N·M) for M
+/// displaced followers.
+pub fn takeoff_spots(
+    cfg: &ControlConfig,
+    ground: &Ground,
+    ring: &[Vector2<f64>],
+    spacing_m: f64,
+) -> Result<Vec<Vector2<f64>>, GroundError> {
+    let start = ground.start_m;
+    let slots: Vec<Vector2<f64>> = ring.iter().map(|o| start + o).collect();
+    let displaced: Vec<usize> = (0..slots.len())
+        .filter(|&k| !inside(ground.fence, slots[k]))
+        .collect();
+    let mut spots = slots.clone();
+    if displaced.is_empty() {
+        return Ok(spots);
+    }
+    // The spots that stay (the leader and the slots inside the fence), then
+    // each displaced follower's spot as it is chosen, nearest slot first.
+    let mut taken: Vec<Vector2<f64>> = std::iter::once(start)
+        .chain(
+            (0..slots.len())
+                .filter(|k| inside(ground.fence, slots[*k]))
+                .map(|k| slots[k]),
+        )
+        .collect();
+    let mut order = displaced;
+    let cut = |k: &usize| (ground.fence.clamp(slots[*k]) - slots[*k]).norm();
+    order.sort_by(|a, b| cut(a).total_cmp(&cut(b)).then(a.cmp(b)));
+    let step = SPOT_STEP_FRAC * spacing_m;
+    let clear =
+        |p: Vector2<f64>| worst(cfg, p, ground.obstacles, |_| true).is_none_or(|w| w.0 <= 0.0);
+    for k in order {
+        let centre = ground.fence.clamp(slots[k]);
+        let free = |p: Vector2<f64>, taken: &[Vector2<f64>]| {
+            inside(ground.fence, p) && clear(p) && taken.iter().all(|q| (p - q).norm() >= spacing_m)
+        };
+        let rings = (SPOT_MAX_SPACINGS as f64 / SPOT_STEP_FRAC) as usize;
+        let found = (0..=rings).find_map(|j| {
+            let r = j as f64 * step;
+            let n = if j == 0 {
+                1
+            } else {
+                (std::f64::consts::TAU * r / step).ceil() as usize
+            };
+            // Start on the side facing the start, so spots gather inward.
+            let a0 = (start - centre).y.atan2((start - centre).x);
+            (0..n)
+                .map(|i| {
+                    let a = a0 + std::f64::consts::TAU * i as f64 / n as f64;
+                    centre + Vector2::new(a.cos(), a.sin()) * r
+                })
+                .filter(|p| free(*p, &taken))
+                .min_by(|p, q| (p - slots[k]).norm().total_cmp(&(q - slots[k]).norm()))
+        });
+        match found {
+            Some(p) => {
+                spots[k] = p;
+                taken.push(p);
+            }
+            None => {
+                return Err(GroundError::NoSpot {
+                    follower: k + 1,
+                    x: slots[k].x,
+                    y: slots[k].y,
+                })
+            }
+        }
+    }
+    Ok(spots)
+}
+
 /// How a ring fits around a point, best first: every slot inside the fence
 /// and clear of the obstacles (`Exact`); clamped into the fence (as the
 /// controller flies it), clear, and each moved slot still the drone gap
@@ -407,5 +495,83 @@ mod tests {
         assert!((min_scale(0.7) - 0.6 / 0.7).abs() < 1e-12);
         assert!((min_scale(0.35) - 0.2 / 0.35).abs() < 1e-12);
         assert_eq!(min_scale(0.55), 1.0);
+    }
+
+    /// A 100-follower formation (radius 6·0.35 m) by a room's corner: the
+    /// slots inside the fence stay where they are; each cut-off one gets a
+    /// spot inside, clear of the stand there, and every two drones stand at
+    /// least the spacing apart (checked here over all pairs).
+    #[test]
+    fn followers_cut_off_by_the_walls_take_off_from_free_spots_inside() {
+        let cfg = ControlConfig::default();
+        let arena = Arena {
+            min: [-10.0, -10.0],
+            max: [10.0, 10.0],
+            ceiling: 3.0,
+        };
+        let f = Fence::new(&arena, 0.1, 0.3, 1.0);
+        let stand = ObstacleView {
+            pos_m: Vector2::new(-9.0, -6.0),
+            vel_mps: Vector2::zeros(),
+            radius_m: 0.15,
+            kind: ObstacleKind::Hard,
+        };
+        let obstacles = [stand];
+        let g = Ground {
+            start_m: Vector2::new(-8.5, -8.5),
+            goal_m: Vector2::new(8.0, 8.0),
+            obstacles: &obstacles,
+            fixed: &[true],
+            names: &["obstacles[0]".to_string()],
+            fence: &f,
+        };
+        let mut ring = Vec::new();
+        formation::slot_offsets(100, 0.35, &mut ring);
+        let spacing = 0.3;
+        let spots = takeoff_spots(&cfg, &g, &ring, spacing).unwrap();
+        assert_eq!(spots.len(), 100);
+        let mut cut = 0;
+        for (k, (s, o)) in spots.iter().zip(&ring).enumerate() {
+            let slot = g.start_m + o;
+            if inside(&f, slot) {
+                assert_eq!(*s, slot, "follower {k} stays on its slot");
+            } else {
+                cut += 1;
+                assert!(inside(&f, *s), "follower {k}: {s:?} outside the fence");
+            }
+            let clear = (s - stand.pos_m).norm() - stand.radius_m;
+            assert!(
+                clear >= cfg.margin_hard_m,
+                "follower {k}: {clear} m from the stand"
+            );
+        }
+        assert!(cut > 10, "the corner cuts off {cut} slots");
+        let all: Vec<Vector2<f64>> = std::iter::once(g.start_m).chain(spots).collect();
+        for i in 0..all.len() {
+            for j in 0..i {
+                let d = (all[i] - all[j]).norm();
+                assert!(d >= spacing - 1e-9, "drones {j} and {i}: {d} m");
+            }
+        }
+    }
+
+    /// A start in a room too small for the swarm is refused, naming a follower.
+    #[test]
+    fn a_swarm_too_large_for_the_room_is_refused() {
+        let cfg = ControlConfig::default();
+        let f = fence();
+        let g = Ground {
+            start_m: Vector2::new(0.0, 0.0),
+            goal_m: Vector2::new(2.0, 2.0),
+            obstacles: &[],
+            fixed: &[],
+            names: &[],
+            fence: &f,
+        };
+        let mut ring = Vec::new();
+        formation::slot_offsets(1000, 0.6, &mut ring);
+        let e = takeoff_spots(&cfg, &g, &ring, 0.5).unwrap_err();
+        assert!(matches!(e, GroundError::NoSpot { .. }), "{e}");
+        assert!(e.to_string().contains("no free take-off spot"), "{e}");
     }
 }

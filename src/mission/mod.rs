@@ -43,8 +43,12 @@ pub struct MissionConfig {
     pub land_s: f64,
     /// The mission ends when the leader is this close to the goal (m).
     pub goal_tolerance_m: f64,
-    /// Cruise longer than this aborts the mission (s).
+    /// Cruise longer than this aborts the mission (s) …
     pub cruise_timeout_s: f64,
+    /// … or longer than this per metre from start to goal, if that is more
+    /// (s/m): a long hall takes longer to cross. 4 s/m is an average of
+    /// 0.25 m/s, a quarter of the hard cruise and under half the soft.
+    pub cruise_timeout_s_per_m: f64,
     /// After the leader arrives, followers get this long to reach their
     /// slots (s) — or `settle_link_taus` time constants of their link's
     /// decay (2m/d) if that is longer: a soft link settles slowly.
@@ -90,6 +94,7 @@ impl Default for MissionConfig {
             land_s: 3.0,
             goal_tolerance_m: 0.1,
             cruise_timeout_s: 60.0,
+            cruise_timeout_s_per_m: 4.0,
             settle_timeout_s: 4.0,
             settle_link_taus: 3.0,
             settle_tolerance_m: 0.15,
@@ -242,6 +247,15 @@ impl Mission {
         let control = ControlConfig {
             control_hz: cfg.control_hz,
             ..control
+        };
+        // The cruise timeout as this scene's distance makes it (a NaN per-metre
+        // setting keeps the fixed one).
+        let distance_m = (v2(scene.goal) - v2(scene.start)).norm();
+        let cfg = MissionConfig {
+            cruise_timeout_s: cfg
+                .cruise_timeout_s
+                .max(cfg.cruise_timeout_s_per_m * distance_m),
+            ..cfg
         };
         let n = scene.swarm.followers as usize;
         let mut controller =

@@ -269,10 +269,36 @@ fn a_healthy_flight_reaches_the_goal_and_lands_once() {
     assert!(probe.nothing_streamed_after_landing());
 }
 
+/// The cruise timeout grows with the way from start to goal: 60 s for a
+/// room, 4 s per metre across a hall.
+#[test]
+fn the_cruise_timeout_scales_with_the_distance() {
+    assert_eq!(
+        mission(MissionConfig::default()).config().cruise_timeout_s,
+        60.0
+    );
+    let mut hall = scene();
+    hall.arena.min = [-30.0, -30.0];
+    hall.arena.max = [30.0, 30.0];
+    hall.start = [-20.0, 0.0];
+    hall.goal = [20.0, 0.0];
+    let m = Mission::new(
+        &hall,
+        EXAMPLE_HARD,
+        MissionConfig::default(),
+        ControlConfig::default(),
+        SimFleet::ONBOARD,
+    )
+    .unwrap();
+    assert_eq!(m.config().cruise_timeout_s, 160.0);
+    assert!(m.config().max_duration_s() > 160.0);
+}
+
 #[test]
 fn cruise_timeout_lands() {
     let cfg = MissionConfig {
         cruise_timeout_s: 1.5,
+        cruise_timeout_s_per_m: 0.0,
         ..MissionConfig::default()
     };
     let (out, probe) = fly(Fault::None, 0.0, cfg);

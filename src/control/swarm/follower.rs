@@ -3,6 +3,7 @@
 //! the gate's posts, and its safety.
 
 use super::*;
+use crate::control::config::tuning::DETOUR_SLACK_M;
 
 impl SwarmController {
     /// The slots for the leader's new position (folding toward the gate's
@@ -64,7 +65,7 @@ impl SwarmController {
             self.links[i] = LinkState::default();
         }
         let n_obstacle_discs = self.discs.len();
-        self.push_drone_discs(i + 1, prev.p);
+        let n_blocking = self.push_drone_discs(i + 1, prev.p);
         let defl = self.deflections[i];
         let slot_m = fence.clamp(self.leader.p + slot);
         let free = slot_m + self.links[i].x_m + defl.offset_m();
@@ -81,14 +82,15 @@ impl SwarmController {
             (aim - prev.p).try_normalize(1e-9).unwrap_or_default() * v_track.norm()
         };
         // Around an obstacle that stands between the follower and its target,
-        // not into it: the follower plans its own way round.
+        // not into it: the follower plans its own way round (round the drones
+        // that do not give way to it; those that do step aside).
         let mut v = detour(
             &cfg,
             prev.p,
             v_aim,
             aim,
             &self.near,
-            &self.discs[n_obstacle_discs..],
+            &self.discs[n_obstacle_discs..n_obstacle_discs + n_blocking],
         ) + self.separation_push(i + 1, prev.p);
         // A follower may outrun its leader's cruise speed by the ratio
         // follower_max / max_speed to catch up (so soft swarms rejoin
@@ -118,6 +120,19 @@ impl SwarmController {
         // The guard and the slide turn the velocity; neither may lift it
         // above the cap (the slow-down near a person holds whatever the way).
         v = cap_norm(v, cap.max(guard_floor_mps(&cfg, prev.p, &self.near)));
+        // Beside a drone that gives way to it, moving relative to the
+        // formation no faster than that drone's disc radius per tracking lag:
+        // the drone trails its reference by about the lag, and a reference
+        // swinging round a disc faster than that (pushing through a crowd
+        // that steps aside) has its drone cut the corner into the other.
+        if let Some(r) = self.discs[n_obstacle_discs + n_blocking..]
+            .iter()
+            .filter(|d| (prev.p - d.centre_m).norm() - d.radius_m < self.gap_m)
+            .map(|d| d.radius_m)
+            .reduce(f64::min)
+        {
+            v = v_slot + cap_norm(v - v_slot, r / cfg.tracking_lag_s);
+        }
         v = cap_norm(
             fence.brake_velocity(prev.p, v, cfg.fence_brake_per_s),
             cfg.safety_speed_mps,
@@ -168,11 +183,14 @@ pub(super) fn detour(
     near: &[ObstacleView],
     drones: &[Disc],
 ) -> Vector2<f64> {
-    const SLACK_M: f64 = 0.05;
     let circles = near
         .iter()
-        .map(|o| (o.pos_m, o.radius_m + cfg.margin_m(o.kind) + SLACK_M))
-        .chain(drones.iter().map(|d| (d.centre_m, d.radius_m + SLACK_M)));
+        .map(|o| (o.pos_m, o.radius_m + cfg.margin_m(o.kind) + DETOUR_SLACK_M))
+        .chain(
+            drones
+                .iter()
+                .map(|d| (d.centre_m, d.radius_m + DETOUR_SLACK_M)),
+        );
     let to = target - p;
     let len = to.norm();
     let Some(dir) = to.try_normalize(1e-9) else {

@@ -77,11 +77,14 @@ impl SwarmController {
     /// Stage 8, second half: each setpoint is its reference less the pull
     /// of the drone's onboard integral (`onboard.per_s` × the estimate), so
     /// the drone settles on the reference instead of overshooting it; then
-    /// made safe from the reference (fence, obstacle keep-out discs).
+    /// made safe from the reference (fence, obstacle keep-out discs). Where
+    /// that brings two setpoints nearer than `min_drone_gap_floor_m`, both
+    /// drop the pull this tick (their references are kept apart).
     pub(super) fn compensate(&mut self, inp: &TickInput, fence: &Fence) {
         let ratio = self.onboard.per_s;
         let n = self.followers.len() + 1;
         self.setpoints.resize(n, Vector2::zeros());
+        let mut pulled = false;
         for i in 0..n {
             let r = if i == 0 {
                 self.leader
@@ -93,9 +96,39 @@ impl SwarmController {
                 self.setpoints[i] = r.p;
                 continue;
             }
+            pulled = true;
             self.gather(inp.obstacles, r.p);
             self.setpoints[i] =
                 safety::safe_target(r.p, r.p - pull, 1.0, pull.norm(), &self.discs, fence);
+        }
+        if pulled {
+            self.unpull_crowded();
+        }
+    }
+
+    /// Drop the pull of every two setpoints nearer than the floor (a few
+    /// passes settle chains), leaving them on their references.
+    fn unpull_crowded(&mut self) {
+        let floor = self.cfg.min_drone_gap_floor_m;
+        self.drone_pts.clear();
+        self.drone_pts.push(self.leader.p);
+        self.drone_pts.extend(self.followers.iter().map(|r| r.p));
+        for _pass in 0..3 {
+            self.drone_grid.rebuild(&self.setpoints, floor);
+            let mut changed = false;
+            for i in 0..self.setpoints.len() {
+                let mut crowded = false;
+                let sp = self.setpoints[i];
+                self.drone_grid
+                    .for_each_within(&self.setpoints, sp, floor, |j, _| crowded |= j != i);
+                if crowded && self.setpoints[i] != self.drone_pts[i] {
+                    self.setpoints[i] = self.drone_pts[i];
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
         }
     }
 }

@@ -3,6 +3,7 @@
 //! its guard and safety.
 
 use super::*;
+use crate::control::config::tuning::{STUCK_AFTER_S, STUCK_MOVE_M, STUCK_RATE_MPS, WAIT_RANK_PER};
 
 impl SwarmController {
     /// Update how long each lagging follower has been stuck: its reference
@@ -46,8 +47,13 @@ impl SwarmController {
         let prev = self.leader;
         self.watch_stuck(dt);
 
-        let cap = wait_cap(&self.params, &cfg, &self.lag_m, &self.stuck_s)
-            * apf::soft_speed_cap(&cfg, prev.p, self.cruise_mps, inp.obstacles);
+        let cap = wait_cap(
+            &self.params,
+            &cfg,
+            &self.lag_m,
+            &self.stuck_s,
+            &mut self.wait_scratch,
+        ) * apf::soft_speed_cap(&cfg, prev.p, self.cruise_mps, inp.obstacles);
         let v_des = self.planner.desired_velocity(
             &cfg,
             &LeaderInput {
@@ -106,32 +112,32 @@ pub fn cruise_speed_mps(p: &ImpedanceParams, cfg: &ControlConfig) -> f64 {
     }
 }
 
-/// Waiting helps a follower that is catching up; one held still for
-/// `STUCK_AFTER_S` (see `watch_stuck`: behind a person, against the fence)
-/// is not waited for: the leader moving on moves its slot, which frees it.
-pub(super) const STUCK_AFTER_S: f64 = 1.5;
-
-/// Slower than this on average over that time is held still (m/s); a
-/// leader slower than this is waiting.
-const STUCK_RATE_MPS: f64 = 0.05;
-/// … so a reference that moved less than this in `STUCK_AFTER_S` (m).
-pub(super) const STUCK_MOVE_M: f64 = STUCK_RATE_MPS * STUCK_AFTER_S;
-
-/// The leader's waiting factor (0–1): 1 while every link is stretched less
+/// The leader's waiting factor (0–1): 1 while the links are stretched less
 /// than `stretch_free_frac` × c, falling to 0 at `stretch_stop_frac` × c;
-/// followers stuck for `STUCK_AFTER_S` do not count.
+/// the stretch is the `WAIT_RANK_PER` rank of the followers not stuck for
+/// `STUCK_AFTER_S`. `scratch` is reused between ticks.
 pub(super) fn wait_cap(
     p: &ImpedanceParams,
     cfg: &ControlConfig,
     lags_m: &[f64],
     stuck_s: &[f64],
+    scratch: &mut Vec<f64>,
 ) -> f64 {
-    let stretch = lags_m
-        .iter()
-        .zip(stuck_s)
-        .filter(|(_, s)| **s < STUCK_AFTER_S)
-        .map(|(l, _)| *l)
-        .fold(0.0, f64::max);
+    scratch.clear();
+    scratch.extend(
+        lags_m
+            .iter()
+            .zip(stuck_s)
+            .filter(|(l, s)| **s < STUCK_AFTER_S && l.is_finite())
+            .map(|(l, _)| *l),
+    );
+    let rank = lags_m.len().div_ceil(WAIT_RANK_PER).max(1);
+    let stretch = if scratch.len() < rank {
+        0.0
+    } else {
+        let k = scratch.len() - rank;
+        *scratch.select_nth_unstable_by(k, f64::total_cmp).1
+    };
     let (free, stop) = (
         cfg.stretch_free_frac * p.separation,
         cfg.stretch_stop_frac * p.separation,

@@ -58,6 +58,10 @@ pub struct SwarmController {
     /// (m, beyond the deflection), where it was when it last moved on, and
     /// how long it has lagged beyond the free stretch held still (s).
     lag_m: Vec<f64>,
+    /// The lags as the tick began: who gives way to whom (`separation`).
+    row_lag_m: Vec<f64>,
+    /// Scratch for the leader's wait (`leader::wait_cap`).
+    wait_scratch: Vec<f64>,
     stuck_anchor_m: Vec<Vector2<f64>>,
     /// … its smallest lag while the leader waited, and for how long the
     /// leader has waited without it shrinking (s).
@@ -98,6 +102,9 @@ pub struct SwarmController {
     setpoints: Vec<Vector2<f64>>,
     /// Where `hold_tick` holds each drone.
     hold_pts: Vec<Vector2<f64>>,
+    /// Where each follower takes off (`placement::takeoff_spots`), once the
+    /// ground is checked; its slot around the start before that.
+    takeoff_m: Option<Vec<Vector2<f64>>>,
     /// The drones' onboard position integral (a property of the fleet).
     onboard: OnboardIntegral,
 }
@@ -140,10 +147,11 @@ impl SwarmController {
             field: e.field,
             value: e.value,
         })?;
-        let obstacle_links = ObstacleLinks::new(&cfg, dt).map_err(|e| ControlError::Params {
-            field: e.field,
-            value: e.value,
-        })?;
+        let obstacle_links =
+            ObstacleLinks::new(&cfg, &link_params, dt).map_err(|e| ControlError::Params {
+                field: e.field,
+                value: e.value,
+            })?;
         let mut slots = Vec::with_capacity(followers);
         formation::slot_offsets(followers, params.separation, &mut slots);
         let spacing = formation::min_spacing_m(followers, params.separation).min(params.separation);
@@ -177,7 +185,10 @@ impl SwarmController {
             slots_prev: slots.clone(),
             gate: None,
             placement: placement::Placement::AS_IS,
+            takeoff_m: None,
             lag_m: vec![0.0; followers],
+            row_lag_m: vec![0.0; followers],
+            wait_scratch: Vec::with_capacity(followers),
             stuck_anchor_m: vec![Vector2::zeros(); followers],
             stuck_best_m: vec![f64::INFINITY; followers],
             waited_s: vec![0.0; followers],
@@ -247,6 +258,10 @@ impl SwarmController {
             self.setpoints.extend(self.ring.iter().map(|o| start + o));
         }
         self.placement = pl;
+        let spacing_m = self.sep_m * pl.scale;
+        self.takeoff_m = Some(placement::takeoff_spots(
+            &self.cfg, ground, &self.ring, spacing_m,
+        )?);
         Ok(self)
     }
 
@@ -285,14 +300,16 @@ impl SwarmController {
 
     /// Formation slots relative to the leader now, one per follower: the
     /// ring, folded where the swarm passes a gate. Before take-off, follower
-    /// k stands at `leader_start + slot_offsets()[k]`.
+    /// k stands at `leader_start + slot_offsets()[k]` (or, where that is
+    /// outside the fence, at its take-off spot: see `start_positions`).
     pub fn slot_offsets(&self) -> &[Vector2<f64>] {
         &self.slots
     }
 
     /// Where to put the drones before take-off, [leader, followers…]: the
-    /// leader's start and its slots, each clamped into the geofence of
-    /// `arena` (a slot may fall outside a small arena).
+    /// leader's start and its slots, or, for a slot outside the fence, the
+    /// free spot `with_clear_ground` found for it; each clamped into the
+    /// geofence of `arena`.
     pub fn start_positions(&self, arena: &Arena) -> Vec<Vector2<f64>> {
         let fence = Fence::new(
             arena,
@@ -300,8 +317,12 @@ impl SwarmController {
             self.cfg.ceiling_margin_m,
             self.altitude_m,
         );
+        let spots: Vec<Vector2<f64>> = match &self.takeoff_m {
+            Some(t) => t.clone(),
+            None => self.ring.iter().map(|o| self.leader_start_m + o).collect(),
+        };
         std::iter::once(self.leader_start_m)
-            .chain(self.ring.iter().map(|o| self.leader_start_m + o))
+            .chain(spots)
             .map(|p| fence.clamp(p))
             .collect()
     }
@@ -371,6 +392,7 @@ impl SwarmController {
         };
         self.step_leader(inp, &fence, target, dt);
         self.fold_slots(goal.0, dt);
+        self.row_lag_m.copy_from_slice(&self.lag_m);
         for i in 0..self.followers.len() {
             let r = self.step_follower(i, inp, &fence, dt);
             self.staged.push(r);
@@ -389,7 +411,7 @@ impl SwarmController {
             }
         }
         if (self.obstacle_links.dt_s() - dt).abs() > 1e-12 {
-            if let Ok(m) = ObstacleLinks::new(&self.cfg, dt) {
+            if let Ok(m) = ObstacleLinks::new(&self.cfg, self.link.params(), dt) {
                 self.obstacle_links = m;
             }
         }

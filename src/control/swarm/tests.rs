@@ -372,3 +372,80 @@ fn hold_stops_the_references_and_leads_the_landing_drift() {
         assert_eq!(held.ref_vel_mps[i], Vector3::zeros());
     }
 }
+
+/// The leader waits for its most stretched follower in a small swarm, but
+/// a large one is not held to its single worst straggler: it waits for the
+/// ⌈N/10⌉-th most stretched.
+#[test]
+fn the_leader_waits_for_the_tenth_percentile_straggler() {
+    let cfg = ControlConfig::default();
+    let c = HARD.separation;
+    let mut scratch = Vec::new();
+    let stretched = 2.0 * c;
+    // Four followers, one stretched to the full stop: the leader stops.
+    let mut lags = vec![0.0; 4];
+    lags[2] = stretched;
+    assert_eq!(
+        leader::wait_cap(&HARD, &cfg, &lags, &[0.0; 4], &mut scratch),
+        0.0
+    );
+    // The same follower stuck: not waited for.
+    let mut stuck = vec![0.0; 4];
+    stuck[2] = crate::control::config::tuning::STUCK_AFTER_S;
+    assert_eq!(
+        leader::wait_cap(&HARD, &cfg, &lags, &stuck, &mut scratch),
+        1.0
+    );
+    // A hundred followers: nine stragglers do not stop the leader, ten do.
+    let mut lags = vec![0.0; 100];
+    for l in lags.iter_mut().take(9) {
+        *l = stretched;
+    }
+    assert_eq!(
+        leader::wait_cap(&HARD, &cfg, &lags, &[0.0; 100], &mut scratch),
+        1.0
+    );
+    lags[9] = stretched;
+    assert_eq!(
+        leader::wait_cap(&HARD, &cfg, &lags, &[0.0; 100], &mut scratch),
+        0.0
+    );
+}
+
+/// A follower far behind its slot has right of way over one on its slot:
+/// it does not feel the other's push, and plans no detour round it; the
+/// one on its slot still keeps its full distance from it.
+#[test]
+fn a_lagging_follower_has_right_of_way() {
+    let start = Vector2::new(0.0, 0.0);
+    let mut ctl = SwarmController::new(HARD, 2, ControlConfig::default(), start, 1.0).unwrap();
+    let c = HARD.separation;
+    // Follower 0 lags by 2c, follower 1 sits on its slot, 0.8·gap apart.
+    ctl.row_lag_m.copy_from_slice(&[2.0 * c, 0.0]);
+    let p0 = Vector2::new(1.0, 1.0);
+    let p1 = p0 + Vector2::new(0.8 * ctl.gap_m, 0.0);
+    ctl.drone_pts = vec![start, p0, p1];
+    ctl.drone_grid.rebuild(&ctl.drone_pts, 2.0 * ctl.gap_m);
+    assert_eq!(ctl.separation_push(1, p0), Vector2::zeros());
+    assert!(
+        ctl.separation_push(2, p1).x > 0.0,
+        "the one on its slot steps aside"
+    );
+    ctl.discs.clear();
+    let blocking = ctl.push_drone_discs(1, p0);
+    assert_eq!(
+        blocking, 1,
+        "only the leader's disc blocks: {:?}",
+        ctl.discs
+    );
+    let yielding = ctl.discs[blocking];
+    assert!(yielding.radius_m < ctl.gap_m);
+    assert!(yielding.radius_m > ctl.cfg.min_drone_gap_floor_m);
+    ctl.discs.clear();
+    assert_eq!(
+        ctl.push_drone_discs(2, p1),
+        2,
+        "the other keeps its full disc"
+    );
+    assert!(ctl.discs.iter().all(|d| d.radius_m >= ctl.gap_m));
+}
