@@ -238,14 +238,6 @@ impl ControlConfig {
         }
     }
 
-    /// The obstacle-link rule for an obstacle kind.
-    pub fn obstacle_link(&self, kind: ObstacleKind) -> &ObstacleLinkRule {
-        match kind {
-            ObstacleKind::Hard => &self.hard_link,
-            ObstacleKind::Soft => &self.soft_link,
-        }
-    }
-
     /// The clearance the safety stage enforces for an obstacle kind.
     pub fn clearance_m(&self, kind: ObstacleKind) -> f64 {
         match kind {

@@ -68,14 +68,6 @@ impl ObstacleLinks {
         self.soft.dt_s()
     }
 
-    /// The link formed with obstacles of `kind`.
-    pub fn params(&self, kind: ObstacleKind) -> &LinkParams {
-        match kind {
-            ObstacleKind::Soft => self.soft.params(),
-            ObstacleKind::Hard => self.hard.params(),
-        }
-    }
-
     /// The largest static deflection an obstacle of `kind` asks for (m).
     pub fn max_deflection_m(&self, kind: ObstacleKind) -> f64 {
         self.gain(kind) * self.k_imp_f * self.r_imp_m

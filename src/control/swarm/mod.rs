@@ -62,6 +62,8 @@ pub struct SwarmController {
     row_lag_m: Vec<f64>,
     /// Scratch for the leader's wait (`leader::wait_cap`).
     wait_scratch: Vec<f64>,
+    /// Scratch for `push_drone_discs`: the discs of drones giving way.
+    yield_discs: Vec<Disc>,
     stuck_anchor_m: Vec<Vector2<f64>>,
     /// … its smallest lag while the leader waited, and for how long the
     /// leader has waited without it shrinking (s).
@@ -189,6 +191,7 @@ impl SwarmController {
             lag_m: vec![0.0; followers],
             row_lag_m: vec![0.0; followers],
             wait_scratch: Vec::with_capacity(followers),
+            yield_discs: Vec::new(),
             stuck_anchor_m: vec![Vector2::zeros(); followers],
             stuck_best_m: vec![f64::INFINITY; followers],
             waited_s: vec![0.0; followers],

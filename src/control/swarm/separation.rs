@@ -19,9 +19,8 @@ impl SwarmController {
     ///
     /// Drones that give way to `me` get a smaller disc too (the leader's, but
     /// at least halfway from `min_drone_gap_floor_m` to the gap), after the
-    /// others; it returns how many
-    /// discs it pushed before them, so a follower's detour plans round only
-    /// the drones that do not give way.
+    /// others; it returns how many discs it pushed before them, so a
+    /// follower's detour plans round only the drones that do not give way.
     pub(super) fn push_drone_discs(&mut self, me: usize, p: Vector2<f64>) -> usize {
         let gap = self.gap_m;
         let floor = self.cfg.min_drone_gap_floor_m;
@@ -37,6 +36,7 @@ impl SwarmController {
             drone_grid,
             drone_pts,
             discs,
+            yield_discs,
             row_lag_m,
             followers,
             ..
@@ -46,8 +46,19 @@ impl SwarmController {
         let step_m = |j: usize| followers.get(j - 1).map_or(0.0, |r| r.v.norm() * dt);
         // The leader's own small disc is not giving way: it has right of way.
         let gives_way = |j: usize| me != 0 && gives_way(row_lag_m, yield_lag_m, j - 1, me - 1);
+        // One pass over the neighbours: blocking discs straight in, those of
+        // drones that give way set aside to go after the leader's.
+        yield_discs.clear();
         drone_grid.for_each_within(drone_pts, p, 2.0 * gap, |j, _| {
-            if j != me && j != 0 && !gives_way(j) {
+            if j == me || j == 0 {
+                return;
+            }
+            if gives_way(j) {
+                yield_discs.push(Disc {
+                    centre_m: drone_pts[j],
+                    radius_m: yielding_r + step_m(j),
+                });
+            } else {
                 discs.push(Disc {
                     centre_m: drone_pts[j],
                     radius_m: if me == 0 { small } else { gap } + step_m(j),
@@ -61,16 +72,7 @@ impl SwarmController {
             });
         }
         let yielding = discs.len();
-        if me != 0 {
-            drone_grid.for_each_within(drone_pts, p, 2.0 * gap, |j, _| {
-                if j != me && j != 0 && gives_way(j) {
-                    discs.push(Disc {
-                        centre_m: drone_pts[j],
-                        radius_m: yielding_r + step_m(j),
-                    });
-                }
-            });
-        }
+        discs.extend_from_slice(yield_discs);
         yielding - first
     }
 

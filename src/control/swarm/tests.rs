@@ -23,6 +23,14 @@ fn agent(p: Vector3<f64>) -> AgentState {
     }
 }
 
+/// The drones hovering at 1 m over their start positions.
+fn hovering_at_start(ctl: &SwarmController, a: &Arena) -> Vec<Vector3<f64>> {
+    ctl.start_positions(a)
+        .into_iter()
+        .map(|p| Vector3::new(p.x, p.y, 1.0))
+        .collect()
+}
+
 /// Fly with drones that sit exactly on their targets; returns the
 /// outputs of every tick.
 fn fly(
@@ -34,11 +42,7 @@ fn fly(
     let start = Vector2::new(-1.5, 0.0);
     let mut ctl = SwarmController::new(params, n, ControlConfig::default(), start, 1.0).unwrap();
     let a = arena();
-    let mut pos: Vec<Vector3<f64>> = ctl
-        .start_positions(&a)
-        .into_iter()
-        .map(|p| Vector3::new(p.x, p.y, 1.0))
-        .collect();
+    let mut pos = hovering_at_start(&ctl, &a);
     let mut out = TickOutput::default();
     let mut all = Vec::new();
     for k in 0..ticks {
@@ -291,11 +295,7 @@ mod whole_box {
 fn lagging_ticks(ctl: &mut SwarmController, n: usize, ticks: usize, hold: bool) -> TickOutput {
     let a = arena();
     let lag = Vector3::new(-0.2, 0.0, 0.0);
-    let mut sent: Vec<Vector3<f64>> = ctl
-        .start_positions(&a)
-        .into_iter()
-        .map(|p| Vector3::new(p.x, p.y, 1.0))
-        .collect();
+    let mut sent = hovering_at_start(&ctl, &a);
     let mut out = TickOutput::default();
     for k in 0..ticks {
         let pos: Vec<Vector3<f64>> = sent.iter().map(|p| p + lag).collect();
