@@ -295,7 +295,7 @@ mod whole_box {
 fn lagging_ticks(ctl: &mut SwarmController, n: usize, ticks: usize, hold: bool) -> TickOutput {
     let a = arena();
     let lag = Vector3::new(-0.2, 0.0, 0.0);
-    let mut sent = hovering_at_start(&ctl, &a);
+    let mut sent = hovering_at_start(ctl, &a);
     let mut out = TickOutput::default();
     for k in 0..ticks {
         let pos: Vec<Vector3<f64>> = sent.iter().map(|p| p + lag).collect();
