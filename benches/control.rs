@@ -13,11 +13,8 @@ use nalgebra::{Vector2, Vector3};
 use std::hint::black_box;
 
 fn obstacles() -> Vec<ObstacleView> {
-    let o = |x: f64, y: f64, vx: f64, r: f64, kind| ObstacleView {
-        pos_m: Vector2::new(x, y),
-        vel_mps: Vector2::new(vx, 0.0),
-        radius_m: r,
-        kind,
+    let o = |x: f64, y: f64, vx: f64, r: f64, kind| {
+        ObstacleView::new(Vector2::new(x, y), Vector2::new(vx, 0.0), r, kind)
     };
     vec![
         o(-0.8, 0.45, 0.0, 0.1, ObstacleKind::Hard),

@@ -1,6 +1,6 @@
 //! The swarm mission flown in the full simulator (cf2x model, onboard PID,
 //! contacts at every physics step): the paper's four scenarios with the
-//! parameters their scenarios carry, and hard vs soft parameters on the same
+//! parameters their scenarios carry (every drone through the gate), and hard vs soft parameters on the same
 //! layout (the paper's scenes and seeded random ones): hard links fly the
 //! swarm faster (the leader's peak ≥ 1.3 × soft, the goal reached sooner),
 //! and around people both keep
@@ -16,6 +16,10 @@ use impedancegpt::scene::Scene;
 use impedancegpt::scenegen::random_layout;
 use rayon::prelude::*;
 use std::path::Path;
+
+#[path = "support/gate.rs"]
+mod gate_check;
+use gate_check::missed_gate;
 
 /// The example sets of the brief (Table 1's hard and soft boxes).
 const HARD: ImpedanceParams = impedancegpt::params::EXAMPLE_HARD;
@@ -60,6 +64,10 @@ fn paper_scenarios_reach_the_goal_without_collision() {
         if let Some(c) = m.min_clearance_soft_m {
             assert!(c >= 0.3, "{name}: {c} m from a human's body");
         }
+        // Every drone flies through the gate, none round a post.
+        assert!(s.gate.is_some(), "{name} has a gate");
+        let missed = missed_gate(&s, &f);
+        assert!(missed.is_empty(), "{name}: {}", missed.join("; "));
     }
 }
 

@@ -16,7 +16,7 @@
 use super::config::tuning::{
     DETOUR_FACTOR, DETOUR_M, D_MIN_M, ESCAPE_ATTRACTION, ESCAPE_TANGENT, GUARD_PUSH_OUT_PER_S,
     PLAN_SLACK_TIGHT_M, PLAN_SLACK_WIDE_M, REPLAN_GOAL_MOVE_M, REPLAN_S, STALL_MIN_CAP_MPS,
-    SWEEP_S, SWEEP_STEPS,
+    STILL_MPS, SWEEP_S, SWEEP_STEPS,
 };
 use super::config::ControlConfig;
 use super::nav::{Blocker, NavGrid};
@@ -79,7 +79,7 @@ pub fn guard_velocity<'a>(
     near: impl IntoIterator<Item = &'a ObstacleView>,
 ) -> Vector2<f64> {
     for o in near {
-        let Some((d, n)) = clearance(p, o, cfg.margin_m(o.kind), 0.0) else {
+        let Some((d, n)) = clearance(p, o, cfg.keep_out_m(o, 0.0), 0.0) else {
             continue;
         };
         if d >= cfg.d0_m {
@@ -139,9 +139,13 @@ pub struct LeaderPlanner {
     escape_until_s: f64,
     stalls: u32,
     /// Wavefront fields around generously inflated obstacles (room for the
-    /// APF) and around tightly inflated ones (any way at all).
+    /// APF), around tightly inflated ones (any way with the margins), and —
+    /// planned only while the tight one has no way — around keep-outs that
+    /// leave narrow passages open (`passage`: any legal way at all).
     nav_wide: NavGrid,
     nav_tight: NavGrid,
+    nav_passage: NavGrid,
+    passage_planned: bool,
     blockers: Vec<Blocker>,
     planned_at_s: f64,
     planned_goal_m: Vector2<f64>,
@@ -179,7 +183,7 @@ impl LeaderPlanner {
         self.replan(cfg, inp);
         // Progress is measured along the planned way when there is one (a
         // detour is not a stall).
-        let to_go = self.nav_tight.cost_m(inp.pos_m).unwrap_or(dist);
+        let to_go = self.way().cost_m(inp.pos_m).unwrap_or(dist);
         if inp.speed_cap_mps < STALL_MIN_CAP_MPS {
             // Told to go slow (waiting for a follower, near a person): slow
             // progress is not a stall.
@@ -212,7 +216,8 @@ impl LeaderPlanner {
         };
         let mut push = Vector2::zeros();
         for (j, o) in inp.obstacles.iter().enumerate() {
-            let Some((d, n)) = clearance(inp.pos_m, o, cfg.margin_m(o.kind), cfg.predict_s) else {
+            let Some((d, n)) = clearance(inp.pos_m, o, cfg.keep_out_m(o, 0.0), cfg.predict_s)
+            else {
                 continue;
             };
             if d >= cfg.d0_m {
@@ -265,40 +270,35 @@ impl LeaderPlanner {
         }
         self.planned_at_s = inp.t_s;
         self.planned_goal_m = inp.goal_m;
-        for (slack, nav) in [
-            (PLAN_SLACK_WIDE_M, &mut self.nav_wide),
-            (PLAN_SLACK_TIGHT_M, &mut self.nav_tight),
-        ] {
-            self.blockers.clear();
-            for o in inp.obstacles {
-                let radius_m = o.radius_m + cfg.margin_m(o.kind) + slack;
-                self.blockers.push(Blocker {
-                    centre_m: o.pos_m,
-                    radius_m,
-                });
-                // A moving obstacle also blocks where it is about to be (so
-                // the leader passes behind it, not ahead), except where the
-                // leader already is.
-                if o.vel_mps.norm() > 0.02 {
-                    for k in 1..=SWEEP_STEPS {
-                        let c = o.pos_m + o.vel_mps * (SWEEP_S * k as f64 / SWEEP_STEPS as f64);
-                        if (c - inp.pos_m).norm() > radius_m + 0.1 {
-                            self.blockers.push(Blocker {
-                                centre_m: c,
-                                radius_m,
-                            });
-                        }
-                    }
-                }
-            }
-            nav.plan(inp.fence, &self.blockers, inp.goal_m);
+        fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_WIDE_M, false);
+        self.nav_wide.plan(inp.fence, &self.blockers, inp.goal_m);
+        fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_TIGHT_M, false);
+        self.nav_tight.plan(inp.fence, &self.blockers, inp.goal_m);
+        // A squeeze through a narrow passage only where the margins leave no
+        // way at all.
+        self.passage_planned = inp.obstacles.iter().any(|o| o.room_m.is_finite())
+            && !self.nav_tight.reachable(inp.pos_m);
+        if self.passage_planned {
+            fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_TIGHT_M, true);
+            self.nav_passage.plan(inp.fence, &self.blockers, inp.goal_m);
+        }
+    }
+
+    /// The field whose way the leader measures its progress along: the tight
+    /// one, or the narrow passages' where the tight one has none.
+    fn way(&self) -> &NavGrid {
+        if self.passage_planned {
+            &self.nav_passage
+        } else {
+            &self.nav_tight
         }
     }
 
     /// The carrot of the roomy field, unless its way is much longer than the
-    /// tight field's (then the tight one's); None when neither reaches `p`.
+    /// tight field's (then the tight one's, or the narrow passages' where the
+    /// tight one has no way); None when none reaches `p`.
     fn carrot(&self, p: Vector2<f64>, goal_m: Vector2<f64>) -> Option<Vector2<f64>> {
-        let tight = self.nav_tight.cost_m(p);
+        let tight = self.way().cost_m(p);
         let wide = self.nav_wide.cost_m(p);
         let use_wide = match (wide, tight) {
             (Some(w), Some(t)) => w <= DETOUR_FACTOR * t + DETOUR_M,
@@ -308,7 +308,7 @@ impl LeaderPlanner {
         if use_wide {
             self.nav_wide.carrot(p, goal_m)
         } else {
-            self.nav_tight.carrot(p, goal_m)
+            self.way().carrot(p, goal_m)
         }
     }
 
@@ -338,6 +338,43 @@ impl LeaderPlanner {
     }
 }
 
+/// The planner's discs: each obstacle inflated by its margin + `slack_m`
+/// (capped by its narrow passages' room when `narrow`), a moving one also
+/// where it is about to be (so the leader passes behind it, not ahead),
+/// except where the leader already is.
+fn fill_blockers(
+    out: &mut Vec<Blocker>,
+    cfg: &ControlConfig,
+    inp: &LeaderInput,
+    slack_m: f64,
+    narrow: bool,
+) {
+    out.clear();
+    for o in inp.obstacles {
+        let keep = if narrow {
+            cfg.keep_out_m(o, slack_m)
+        } else {
+            cfg.margin_m(o.kind) + slack_m
+        };
+        let radius_m = o.radius_m + keep;
+        out.push(Blocker {
+            centre_m: o.pos_m,
+            radius_m,
+        });
+        if o.vel_mps.norm() > STILL_MPS {
+            for k in 1..=SWEEP_STEPS {
+                let c = o.pos_m + o.vel_mps * (SWEEP_S * k as f64 / SWEEP_STEPS as f64);
+                if (c - inp.pos_m).norm() > radius_m + 0.1 {
+                    out.push(Blocker {
+                        centre_m: c,
+                        radius_m,
+                    });
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -352,12 +389,12 @@ mod tests {
     }
 
     fn stand(x: f64, y: f64) -> ObstacleView {
-        ObstacleView {
-            pos_m: Vector2::new(x, y),
-            vel_mps: Vector2::zeros(),
-            radius_m: 0.1,
-            kind: ObstacleKind::Hard,
-        }
+        ObstacleView::new(
+            Vector2::new(x, y),
+            Vector2::zeros(),
+            0.1,
+            ObstacleKind::Hard,
+        )
     }
 
     fn input<'a>(

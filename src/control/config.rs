@@ -157,7 +157,11 @@ pub struct ControlConfig {
     /// A reference's speed toward a side of the geofence is at most this ×
     /// its distance to it (1/s), so drones slow down before the fence.
     pub fence_brake_per_s: f64,
-    /// A reference never runs further than this from its drone (m).
+    /// A reference never runs further than this from its drone (m); near a
+    /// person, no further than the speed cap there × `tracking_lag_s` (a
+    /// position-only setpoint that far ahead pulls its drone at about the
+    /// cap, so a drone that fell behind does not rush past the person to
+    /// catch up).
     pub leash_m: f64,
     /// Stall detector: less than `stall_progress_m` of progress toward the
     /// goal in `stall_window_s` → escape (flip circulation, wall-follow) for
@@ -236,6 +240,15 @@ impl ControlConfig {
             ObstacleKind::Hard => self.margin_hard_m,
             ObstacleKind::Soft => self.margin_soft_m,
         }
+    }
+
+    /// The margin (+ `slack_m`) kept from obstacle `o`'s surface by the APF,
+    /// the guard, the planners and the detours: its kind's, capped by the room
+    /// a narrow passage leaves it (`passage`), never below its clearance.
+    pub fn keep_out_m(&self, o: &super::ObstacleView, slack_m: f64) -> f64 {
+        (self.margin_m(o.kind) + slack_m)
+            .min(o.room_m)
+            .max(self.clearance_m(o.kind))
     }
 
     /// The clearance the safety stage enforces for an obstacle kind.
@@ -372,6 +385,12 @@ pub mod tuning {
     /// settles for a tight one (`TIGHT`) when there is none or it is a long detour.
     pub const PLAN_SLACK_WIDE_M: f64 = 0.2;
     pub const PLAN_SLACK_TIGHT_M: f64 = 0.05;
+    /// An obstacle slower than this is still (m/s): it opens narrow passages
+    /// (`passage`) and is not swept ahead in the planner's grid.
+    pub const STILL_MPS: f64 = 0.02;
+    /// The free width a narrow passage keeps between the two shrunk keep-outs
+    /// (m): two cells of the planner's grid, so its field always gets through.
+    pub const PASSAGE_WIDTH_M: f64 = 2.0 * CELL_M;
     /// A moving obstacle blocks the planner's grid along its next `SWEEP_S`
     /// seconds of motion, sampled in `SWEEP_STEPS` discs.
     pub const SWEEP_S: f64 = 2.0;
@@ -414,6 +433,13 @@ pub mod tuning {
     pub const LOOKAHEAD_M: f64 = 1.0;
     /// Step along the centre line when checking it is clear (m).
     pub const LINE_STEP_M: f64 = 0.05;
+    /// A follower not yet through the gate in a column aims this far along
+    /// the leader's trail past its nearest point (m): about a tracking lag
+    /// at a soft swarm's cruise, so it keeps to the trail round bends.
+    pub const TRAIL_AHEAD_M: f64 = 0.3;
+    /// … when it is within this many separations c of the trail (—): a
+    /// column's own rows are on it, a straggler pushed off it rejoins it.
+    pub const TRAIL_JOIN_SEPARATIONS: f64 = 2.0;
 
     // Clear ground (`placement`).
 

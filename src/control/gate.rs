@@ -10,8 +10,12 @@
 //! and out, so slots move smoothly. Owns the passage's geometry and stage;
 //! pure (positions in, waypoints and slot offsets out).
 
-use super::config::tuning::{ARRIVE_M, BEFORE_M, LINE_STEP_M, LOOKAHEAD_M, WAYPOINT_SLACK_M};
+use super::config::tuning::{
+    ARRIVE_M, BEFORE_M, LINE_STEP_M, LOOKAHEAD_M, STILL_MPS, TRAIL_AHEAD_M, TRAIL_JOIN_SEPARATIONS,
+    WAYPOINT_SLACK_M,
+};
 use super::config::ControlConfig;
+use super::trail::Trail;
 use super::ObstacleView;
 use crate::scene::Gate;
 use nalgebra::Vector2;
@@ -65,8 +69,17 @@ pub struct GatePassage {
     /// or closer to the gate where an obstacle stands there.
     waypoint_m: f64,
     /// The folded offsets, one per follower (equal to the ring when the
-    /// ring fits through).
+    /// ring fits through): a row's distance behind the leader along −normal
+    /// and a lane's offset along the posts.
     folded: Vec<Vector2<f64>>,
+    /// The ring does not fit: the rows take their places along the leader's
+    /// trail (so the column bends round what the leader went round).
+    column: bool,
+    trail: Trail,
+    /// ±1: the posts' direction is the normal turned this way by 90°.
+    lane_sign: f64,
+    /// The formation's separation c (m).
+    separation_m: f64,
     stage: Stage,
 }
 
@@ -113,6 +126,20 @@ impl GatePassage {
         }
         let extent = ring.iter().map(|o| o.norm()).fold(0.0, f64::max);
         let lateral = ring.iter().map(|o| o.dot(&along).abs()).fold(0.0, f64::max);
+        let slack = margin + gate.post_radius;
+        let approach_m = extent + slack;
+        let ramp_m = extent.max(separation_m).max(0.5);
+        // Still obstacles in front of the opening or just past it narrow the
+        // way the folded swarm flies: it folds to what they leave free.
+        let width = width.min(free_width(
+            centre,
+            normal,
+            along,
+            0.5 * width,
+            (-(approach_m + ramp_m), approach_m),
+            obstacles,
+            cfg,
+        ));
         let fits = lateral <= 0.5 * width;
         let folded = if fits {
             ring.to_vec()
@@ -125,10 +152,7 @@ impl GatePassage {
             .fold(0.0, f64::max);
         // Folded before a ring drone ahead of the leader reaches the posts;
         // unfolded once the last row is a ring's reach past them.
-        let slack = margin + gate.post_radius;
-        let approach_m = extent + slack;
         let hold_m = depth + extent + slack;
-        let ramp_m = extent.max(separation_m).max(0.5);
         // Re-formed by the time the leader reaches a goal close past the
         // gate (the swarm lands in its ring, not in the column).
         let hold_m = hold_m.min((s_goal - ramp_m).max(0.0));
@@ -138,9 +162,9 @@ impl GatePassage {
         // obstacle on the line brings the point closer to the gate.
         let clear = |d: f64| {
             let q = centre + normal * d;
-            obstacles.iter().all(|o| {
-                (q - o.pos_m).norm() >= o.radius_m + cfg.margin_m(o.kind) + WAYPOINT_SLACK_M
-            })
+            obstacles
+                .iter()
+                .all(|o| (q - o.pos_m).norm() >= o.radius_m + cfg.keep_out_m(o, WAYPOINT_SLACK_M))
         };
         let reach = |want: f64, dir: f64| {
             let mut d = 0.0;
@@ -167,6 +191,16 @@ impl GatePassage {
             half_width_m: 0.5 * width,
             half_span_m: 0.5 * (b - a).norm(),
             folded,
+            column: !fits,
+            // The whole passage's way: from where the fold starts to where
+            // it ends, with the column's depth behind.
+            trail: Trail::new(depth + approach_m + 2.0 * ramp_m + hold_m),
+            separation_m,
+            lane_sign: if perp(normal).dot(&along) >= 0.0 {
+                1.0
+            } else {
+                -1.0
+            },
             stage: Stage::Approach,
         }))
     }
@@ -284,16 +318,66 @@ impl GatePassage {
         smoothstep(rise.min(fall))
     }
 
-    /// Follower offsets for a fold `sigma` between `ring` and the column
-    /// block, into `out`.
-    pub fn offsets(&self, ring: &[Vector2<f64>], sigma: f64, out: &mut Vec<Vector2<f64>>) {
+    /// Record the leader's position (each tick, for the column's trail),
+    /// until the formation has unfolded past the gate.
+    pub fn record(&mut self, leader: Vector2<f64>) {
+        if self.column && self.progress_m(leader) <= self.hold_m + self.ramp_m {
+            self.trail.record(leader);
+        }
+    }
+
+    /// Where a follower at `p` that has not crossed the gate yet aims when
+    /// the swarm flies it in a column: `TRAIL_AHEAD_M` along the leader's
+    /// trail from the trail's point nearest to it, so it goes the way the
+    /// leader went (between the people before the gate, round what the
+    /// leader went round) instead of straight at its place. None (aim at
+    /// `target`) when there is no column, the follower is across, off the
+    /// trail by more than `TRAIL_JOIN_SEPARATIONS` × c, or already ahead
+    /// of its target.
+    pub fn trail_aim(&self, p: Vector2<f64>, target: Vector2<f64>) -> Option<Vector2<f64>> {
+        if !self.column || self.progress_m(p) >= 0.0 {
+            return None;
+        }
+        let (dist, aim) = self.trail.ahead_of_nearest(p, TRAIL_AHEAD_M)?;
+        let onward = (aim - p).dot(&(target - p)) > 0.0;
+        (dist <= TRAIL_JOIN_SEPARATIONS * self.separation_m && onward).then_some(aim)
+    }
+
+    /// Follower offsets from the leader at `leader` for a fold `sigma`
+    /// between `ring` and the column block, into `out`. In a column each row
+    /// stands its distance back along the leader's trail, each lane its
+    /// offset across the trail there.
+    pub fn offsets(
+        &self,
+        ring: &[Vector2<f64>],
+        sigma: f64,
+        leader: Vector2<f64>,
+        out: &mut Vec<Vector2<f64>>,
+    ) {
         out.clear();
         let s = sigma.clamp(0.0, 1.0);
-        out.extend(
-            ring.iter()
-                .zip(&self.folded)
-                .map(|(r, f)| r * (1.0 - s) + f * s),
-        );
+        if s == 0.0 {
+            out.extend_from_slice(ring);
+            return;
+        }
+        out.extend(ring.iter().zip(&self.folded).map(|(r, f)| {
+            let folded = if self.column {
+                self.on_trail(leader, *f)
+            } else {
+                *f
+            };
+            r * (1.0 - s) + folded * s
+        }));
+    }
+
+    /// Offset `f` of the column block, laid along the leader's trail.
+    fn on_trail(&self, leader: Vector2<f64>, f: Vector2<f64>) -> Vector2<f64> {
+        let back = -f.dot(&self.normal);
+        let lane = f.dot(&self.along);
+        match self.trail.behind(leader, back, self.normal) {
+            Some((p, dir)) => p + perp(dir) * (self.lane_sign * lane) - leader,
+            None => f,
+        }
     }
 
     /// The folded offsets (for tests and plots).
@@ -305,6 +389,51 @@ impl GatePassage {
     pub fn along(&self) -> Vector2<f64> {
         self.along
     }
+}
+
+/// The widest free stretch across the opening (m, within `half_width_m` of
+/// the centre line) that the keep-outs of the still obstacles leave, of
+/// those that reach into the opening's band from `band_m.0` to `band_m.1`
+/// along the normal (m, negative before the gate).
+fn free_width(
+    centre: Vector2<f64>,
+    normal: Vector2<f64>,
+    along: Vector2<f64>,
+    half_width_m: f64,
+    band_m: (f64, f64),
+    obstacles: &[ObstacleView],
+    cfg: &ControlConfig,
+) -> f64 {
+    let mut blocked: Vec<(f64, f64)> = obstacles
+        .iter()
+        .filter(|o| o.vel_mps.norm() <= STILL_MPS)
+        .filter_map(|o| {
+            let r = o.radius_m + cfg.keep_out_m(o, 0.0);
+            let d = o.pos_m - centre;
+            let s = d.dot(&normal);
+            (s + r >= band_m.0 && s - r <= band_m.1).then(|| {
+                let l = d.dot(&along);
+                (l - r, l + r)
+            })
+        })
+        .collect();
+    blocked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut best = 0.0f64;
+    let mut at = -half_width_m;
+    for (lo, hi) in blocked {
+        if lo > at {
+            best = best.max(lo.min(half_width_m) - at);
+        }
+        at = at.max(hi);
+        if at >= half_width_m {
+            break;
+        }
+    }
+    best.max(half_width_m - at)
+}
+
+fn perp(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v.y, v.x)
 }
 
 /// 0 below 0, 1 above 1, smooth (C¹) between.
@@ -464,5 +593,86 @@ mod tests {
         )
         .unwrap()
         .is_none());
+    }
+
+    fn person(x: f64, y: f64) -> ObstacleView {
+        ObstacleView::new(
+            Vector2::new(x, y),
+            Vector2::zeros(),
+            0.25,
+            crate::params::ObstacleKind::Soft,
+        )
+    }
+
+    fn plan_with(obstacles: &[ObstacleView]) -> GatePassage {
+        let cfg = ControlConfig::default();
+        let mut ring = Vec::new();
+        slot_offsets(4, 0.75, &mut ring);
+        let mut views = obstacles.to_vec();
+        crate::control::passage::mark(&cfg, &mut views);
+        GatePassage::plan(
+            &gate(1.6),
+            Vector2::new(-2.5, 0.0),
+            Vector2::new(2.5, 0.0),
+            &ring,
+            0.75,
+            &cfg,
+            &views,
+        )
+        .unwrap()
+        .unwrap()
+    }
+
+    #[test]
+    fn people_before_the_opening_narrow_the_column_to_what_they_leave() {
+        // Two columns through the bare gate (see above); two people 0.8 m
+        // apart before it leave a single file's width between them.
+        let bare = plan_with(&[]);
+        assert!(bare.folded().iter().any(|o| o.y.abs() > 0.3));
+        let p = plan_with(&[person(-1.0, 0.65), person(-1.0, -0.65)]);
+        for o in p.folded() {
+            assert!(o.y.abs() < 1e-9, "single file: {o:?}");
+        }
+        // People well aside of the opening, or far before it, do not.
+        let aside = plan_with(&[person(-1.0, 1.6), person(-4.0, 0.0)]);
+        assert_eq!(aside.folded(), bare.folded());
+    }
+
+    #[test]
+    fn a_column_stands_along_the_leader_s_trail() {
+        let mut p = plan_with(&[person(-1.0, 0.65), person(-1.0, -0.65)]);
+        // The leader came east along y = −1, then turned north-east to the
+        // gate's approach: the column bends with it, rows 0.75 m apart along
+        // the way flown.
+        let mut way = Vec::new();
+        for i in 0..=20 {
+            way.push(Vector2::new(-4.0 + 0.1 * i as f64, -1.0));
+        }
+        for i in 1..=10 {
+            way.push(Vector2::new(-2.0 + 0.1 * i as f64, -1.0 + 0.1 * i as f64));
+        }
+        for w in &way {
+            p.record(*w);
+        }
+        let leader = *way.last().unwrap();
+        let ring = vec![Vector2::zeros(); 4];
+        let mut out = Vec::new();
+        p.offsets(&ring, 1.0, leader, &mut out);
+        let on_way = |q: Vector2<f64>| {
+            way.windows(2)
+                .map(|s| {
+                    let (a, b) = (s[0], s[1]);
+                    let u = ((q - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
+                    (a + (b - a) * u - q).norm()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        for o in &out {
+            let q = leader + o;
+            assert!(on_way(q) < 1e-9, "{q:?} is off the way flown");
+        }
+        // The last row is back on the straight stretch, not cut across.
+        let last = leader + out.iter().min_by(|a, b| a.x.total_cmp(&b.x)).unwrap();
+        assert!((last.y + 1.0).abs() < 1e-9, "{last:?}");
     }
 }

@@ -15,7 +15,7 @@
 //!                           obstacles: &obstacles, arena: &scene.arena }, &mut out);
 //!     send Setpoint::Position { pos_m: out.targets_m[i], .. } to drone i (0 = leader)
 //! before a high-level landing: ctl.hold_tick(&input, &mut out) until every
-//!     drone rests at out.ref_pos_m[i] (references stopped, stage 8)
+//!     drone rests at out.ref_pos_m[i] (references stopped, stage 9)
 //! ```
 //! Each drone has a smooth *reference* (`out.ref_pos_m[i]`), integrated from
 //! the previous reference (never a jump off the measured position), with
@@ -23,7 +23,7 @@
 //! velocity feed-forward, so the onboard PID trails a moving setpoint (by
 //! D/P = 0.5 s for the DSL PID) and, in a long cruise, winds up its position
 //! integral; the setpoint sent, `out.targets_m[i]`, is the reference less
-//! that integral's estimated pull (stage 8), so drones stop on their
+//! that integral's estimated pull (stage 9), so drones stop on their
 //! references instead of overshooting them. Before the first tick a mission
 //! stands the formation on clear ground (`with_clear_ground`, see
 //! `placement`) and plans the gate passage (`with_gate`, see `gate`).
@@ -47,7 +47,10 @@
 //! 2. **Followers** (`impedance`, `formation`, `gate`): slots on rings
 //!    around the leader (radius c, the retrieved separation; turned or
 //!    shrunk at take-off by `placement`), folded into columns that fit
-//!    between a gate's posts while the swarm passes it. Each follower has a
+//!    between a gate's posts (and between the still obstacles before and
+//!    just past it) while the swarm passes it, each row its distance back
+//!    along the leader's trail (`trail`), so the column bends round what
+//!    the leader went round. Each follower has a
 //!    link, the paper's ODE m·Δẍ + d·Δẋ + k·Δx = −F·v_leader (plus a damped
 //!    end stop beyond `max_stretch_m`), integrated exactly (matrix
 //!    exponential, stable for every m, k, d > 0 at any rate) and driven by
@@ -75,18 +78,24 @@
 //! 5. **Separation**: references repel within `drone_sep_frac` × the
 //!    formation's spacing (c; found with `geometry::Grid`, so a tick is
 //!    O(N)); the leader has right of way.
-//! 6. **Guard**: a velocity filter removes, progressively within d₀, the part
+//! 6. **Narrow passages** (`passage`): where two still obstacles stand too
+//!    close for their margins but far enough apart for a drone to keep the
+//!    safety clearance from both, the margins (APF, guard, detours, the
+//!    approach point) shrink to share the gap, never below the clearance;
+//!    the leader plans through such a passage only where the margins leave
+//!    no way at all.
+//! 7. **Guard**: a velocity filter removes, progressively within d₀, the part
 //!    of each reference's velocity (relative to a moving obstacle) that heads
 //!    into an obstacle's keep-out circle, turning it tangential at the same
 //!    speed.
-//! 7. **Safety, always last** (`safety`): a leash to the measured drone,
+//! 8. **Safety, always last** (`safety`): a leash to the measured drone,
 //!    speed limit on the step, projection out of every obstacle's radius +
 //!    clearance (0.10 m hard, 0.34 m soft, + its approach × 0.25 s) and of
 //!    the other references' gap discs, geofence (arena − margin, ceiling −
 //!    margin; the velocity toward a side is at most `fence_brake_per_s` ×
 //!    the distance to it, so references slow down before the fence), and
 //!    no NaN: a non-finite result holds the last good target.
-//! 8. **Onboard integral compensation** (only for a fleet whose drones have
+//! 9. **Onboard integral compensation** (only for a fleet whose drones have
 //!    a horizontal position integral: the simulator's DSL PID; see
 //!    [`OnboardIntegral`](crate::setpoint::OnboardIntegral), set with
 //!    `SwarmController::with_onboard`): the controller integrates each
@@ -103,9 +112,11 @@ pub mod gate;
 pub mod impedance;
 pub mod nav;
 pub mod obstacle_link;
+pub mod passage;
 pub mod placement;
 pub mod safety;
 mod swarm;
+mod trail;
 
 pub use config::{ConfigError, ControlConfig, ObstacleLinkRule, MIN_OBSTACLE_DAMPING_RATIO};
 pub use swarm::SwarmController;
@@ -129,6 +140,27 @@ pub struct ObstacleView {
     pub vel_mps: Vector2<f64>,
     pub radius_m: f64,
     pub kind: ObstacleKind,
+    /// The most its keep-out may reach beyond its radius (m): infinite
+    /// unless a narrow passage to a neighbour limits it. The controller sets
+    /// it each tick (`passage::mark`); what a caller sets is overwritten.
+    pub room_m: f64,
+}
+
+impl ObstacleView {
+    pub fn new(
+        pos_m: Vector2<f64>,
+        vel_mps: Vector2<f64>,
+        radius_m: f64,
+        kind: ObstacleKind,
+    ) -> Self {
+        ObstacleView {
+            pos_m,
+            vel_mps,
+            radius_m,
+            kind,
+            room_m: f64::INFINITY,
+        }
+    }
 }
 
 /// What one tick needs. `followers` holds the followers' measured states in
@@ -149,7 +181,7 @@ pub struct TickInput<'a> {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TickOutput {
     /// Position setpoints (m): each reference less the estimated pull of
-    /// its drone's onboard integral (stage 8), inside the fence and outside
+    /// its drone's onboard integral (stage 9), inside the fence and outside
     /// every obstacle's keep-out disc (the reference itself when the fleet
     /// has no onboard integral).
     pub targets_m: Vec<Vector3<f64>>,
@@ -194,21 +226,21 @@ pub fn obstacle_views(scene: &Scene, t_s: f64, out: &mut Vec<ObstacleView>) {
             .path
             .as_deref()
             .map_or(Vector2::zeros(), |p| path_velocity(p, t_s));
-        out.push(ObstacleView {
-            pos_m: scene.obstacle_at(i, t_s),
-            vel_mps: vel,
-            radius_m: o.radius,
-            kind: o.kind,
-        });
+        out.push(ObstacleView::new(
+            scene.obstacle_at(i, t_s),
+            vel,
+            o.radius,
+            o.kind,
+        ));
     }
     if let Some(g) = &scene.gate {
         for p in g.posts {
-            out.push(ObstacleView {
-                pos_m: Vector2::new(p[0], p[1]),
-                vel_mps: Vector2::zeros(),
-                radius_m: g.post_radius,
-                kind: ObstacleKind::Hard,
-            });
+            out.push(ObstacleView::new(
+                Vector2::new(p[0], p[1]),
+                Vector2::zeros(),
+                g.post_radius,
+                ObstacleKind::Hard,
+            ));
         }
     }
 }

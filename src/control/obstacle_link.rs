@@ -133,12 +133,7 @@ mod tests {
     use crate::params::{ImpedanceParams, EXAMPLE_HARD, EXAMPLE_SOFT};
 
     fn view(kind: ObstacleKind, radius_m: f64) -> ObstacleView {
-        ObstacleView {
-            pos_m: Vector2::zeros(),
-            vel_mps: Vector2::zeros(),
-            radius_m,
-            kind,
-        }
+        ObstacleView::new(Vector2::zeros(), Vector2::zeros(), radius_m, kind)
     }
 
     fn link(p: &ImpedanceParams) -> LinkParams {

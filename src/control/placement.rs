@@ -393,12 +393,12 @@ mod tests {
     }
 
     fn person(x: f64, y: f64) -> ObstacleView {
-        ObstacleView {
-            pos_m: Vector2::new(x, y),
-            vel_mps: Vector2::zeros(),
-            radius_m: 0.25,
-            kind: ObstacleKind::Soft,
-        }
+        ObstacleView::new(
+            Vector2::new(x, y),
+            Vector2::zeros(),
+            0.25,
+            ObstacleKind::Soft,
+        )
     }
 
     fn run(
@@ -510,12 +510,12 @@ mod tests {
             ceiling: 3.0,
         };
         let f = Fence::new(&arena, 0.1, 0.3, 1.0);
-        let stand = ObstacleView {
-            pos_m: Vector2::new(-9.0, -6.0),
-            vel_mps: Vector2::zeros(),
-            radius_m: 0.15,
-            kind: ObstacleKind::Hard,
-        };
+        let stand = ObstacleView::new(
+            Vector2::new(-9.0, -6.0),
+            Vector2::zeros(),
+            0.15,
+            ObstacleKind::Hard,
+        );
         let obstacles = [stand];
         let g = Ground {
             start_m: Vector2::new(-8.5, -8.5),

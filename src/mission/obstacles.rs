@@ -154,12 +154,12 @@ pub struct FedObstacle {
 
 impl FedObstacle {
     pub fn view(&self) -> ObstacleView {
-        ObstacleView {
-            pos_m: Vector2::new(self.pos[0], self.pos[1]),
-            vel_mps: Vector2::new(self.vel[0], self.vel[1]),
-            radius_m: self.radius,
-            kind: self.kind,
-        }
+        ObstacleView::new(
+            Vector2::new(self.pos[0], self.pos[1]),
+            Vector2::new(self.vel[0], self.vel[1]),
+            self.radius,
+            self.kind,
+        )
     }
 }
 
@@ -189,12 +189,12 @@ mod tests {
         live.obstacles_at(0.0, &mut out);
         assert_eq!(out.len(), 3);
         assert_eq!(out[0].pos_m, Vector2::new(0.5, 1.0));
-        let walker = ObstacleView {
-            pos_m: Vector2::new(0.5, 0.0),
-            vel_mps: Vector2::new(0.0, -0.5),
-            radius_m: 0.25,
-            kind: ObstacleKind::Soft,
-        };
+        let walker = ObstacleView::new(
+            Vector2::new(0.5, 0.0),
+            Vector2::new(0.0, -0.5),
+            0.25,
+            ObstacleKind::Soft,
+        );
         let bad = ObstacleView {
             pos_m: Vector2::new(f64::NAN, 0.0),
             ..walker

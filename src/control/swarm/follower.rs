@@ -12,15 +12,16 @@ impl SwarmController {
     /// just beyond the gate) the ring re-forms whatever the fold: the swarm
     /// lands in its ring.
     pub(super) fn fold_slots(&mut self, goal_m: Vector2<f64>, dt: f64) {
-        let Some(g) = &self.gate else {
+        let Some(g) = &mut self.gate else {
             return;
         };
         std::mem::swap(&mut self.slots_prev, &mut self.slots);
+        g.record(self.leader.p);
         let mut sigma = g.fold(self.leader.p);
         if g.stage() == crate::control::gate::Stage::Done {
             sigma = sigma.min((goal_m - self.leader.p).norm() / g.ramp_m());
         }
-        g.offsets(&self.ring, sigma, &mut self.slots);
+        g.offsets(&self.ring, sigma, self.leader.p, &mut self.slots);
         for ((v, now), before) in self
             .slot_vel
             .iter_mut()
@@ -72,9 +73,17 @@ impl SwarmController {
         let v_slot = v_leader + self.slot_vel.get(i).copied().unwrap_or_default();
         let v_free = v_slot + self.links[i].v_mps + defl.rate_mps();
 
-        // Through the gate, not round a post: a follower whose way crosses
-        // the gate's line outside the opening aims at its mouth first.
-        let aim = self.gate.as_ref().map_or(free, |g| g.through(prev.p, free));
+        // Through the gate, not round a post: in a column a follower not yet
+        // across keeps to the leader's trail, and one whose way crosses the
+        // gate's line outside the opening aims at its mouth first.
+        // (The trail is where the leader flew; an obstacle that moved onto
+        // it since is not flown into.)
+        let aim = self.gate.as_ref().map_or(free, |g| {
+            let on_trail = g
+                .trail_aim(prev.p, free)
+                .filter(|a| segment_clear(&cfg, prev.p, *a, &self.near));
+            g.through(prev.p, on_trail.unwrap_or(free))
+        });
         let v_track = v_free + (free - prev.p) * cfg.goal_gain_per_s;
         let v_aim = if aim == free {
             v_track
@@ -95,15 +104,14 @@ impl SwarmController {
         // A follower may outrun its leader's cruise speed by the ratio
         // follower_max / max_speed to catch up (so soft swarms rejoin
         // gently, hard ones briskly). Near a person it slows as the leader
-        // does, from the cruise speed (the drone must be able to brake to
-        // the person's cap within the zone's width).
-        let cruise = self.cruise_mps;
-        let near_person = apf::soft_speed_cap(&cfg, prev.p, cruise, &self.near);
-        let cap = if near_person < cruise {
-            near_person
-        } else {
-            cruise * cfg.follower_max_speed_mps / cfg.max_speed_mps
-        };
+        // does, to the same cap, from its own top speed (no step down to the
+        // cruise speed at the edge of the zone).
+        let cap = apf::soft_speed_cap(
+            &cfg,
+            prev.p,
+            self.cruise_mps * cfg.follower_max_speed_mps / cfg.max_speed_mps,
+            &self.near,
+        );
         v = cap_norm(v, cap);
         v = prev.v + cap_norm(v - prev.v, 1.5 * cfg.max_accel_mps2 * dt);
         v = apf::guard_velocity(&cfg, prev.p, v, &self.near);
@@ -153,6 +161,21 @@ impl SwarmController {
     }
 }
 
+/// True when the segment from `a` to `b` keeps out of every obstacle's
+/// detour circle (its keep-out and `DETOUR_SLACK_M`).
+fn segment_clear(
+    cfg: &ControlConfig,
+    a: Vector2<f64>,
+    b: Vector2<f64>,
+    near: &[ObstacleView],
+) -> bool {
+    let ab = b - a;
+    near.iter().all(|o| {
+        let u = ((o.pos_m - a).dot(&ab) / ab.norm_squared().max(1e-18)).clamp(0.0, 1.0);
+        (a + ab * u - o.pos_m).norm() >= o.radius_m + cfg.keep_out_m(o, DETOUR_SLACK_M)
+    })
+}
+
 /// The end stop's force on a link stretched beyond `max_m`: a spring of
 /// natural frequency `w_rad_s` on the excess, critically damped while the
 /// stretch still grows.
@@ -185,7 +208,7 @@ pub(super) fn detour(
 ) -> Vector2<f64> {
     let circles = near
         .iter()
-        .map(|o| (o.pos_m, o.radius_m + cfg.margin_m(o.kind) + DETOUR_SLACK_M))
+        .map(|o| (o.pos_m, o.radius_m + cfg.keep_out_m(o, DETOUR_SLACK_M)))
         .chain(
             drones
                 .iter()
@@ -282,7 +305,7 @@ pub(super) fn slide_around(
 /// drone can always step out of the way of a person walking into it.
 pub(super) fn guard_floor_mps(cfg: &ControlConfig, p: Vector2<f64>, near: &[ObstacleView]) -> f64 {
     near.iter()
-        .filter(|o| (p - o.pos_m).norm() - o.radius_m - cfg.margin_m(o.kind) < cfg.d0_m)
+        .filter(|o| (p - o.pos_m).norm() - o.radius_m - cfg.keep_out_m(o, 0.0) < cfg.d0_m)
         .map(|o| o.vel_mps.norm())
         .fold(0.0, f64::max)
 }

@@ -4,7 +4,7 @@
 //! allocation-free; the laws themselves live in the sibling modules. The
 //! tick's stages are split by file: `leader` (pace, waiting, the APF step),
 //! `follower` (links, slots, the follower's own way round), `separation`
-//! (drone–drone discs and push), `hold` (stage 8 and the hold before
+//! (drone–drone discs and push), `hold` (stage 9 and the hold before
 //! landing); this file owns the state, the set-up and the tick's order.
 
 use super::apf::{self, LeaderInput, LeaderPlanner};
@@ -13,9 +13,10 @@ use super::formation;
 use super::gate::GatePassage;
 use super::impedance::{LinkModel, LinkParams, LinkState};
 use super::obstacle_link::{Deflection, Demand, ObstacleLinks};
+use super::passage;
 use super::placement;
 use super::safety::{self, Disc, Fence};
-use super::{ControlError, ObstacleView, TickInput, TickOutput};
+use super::{AgentState, ControlError, ObstacleView, TickInput, TickOutput};
 use crate::geometry::Grid;
 use crate::params::ImpedanceParams;
 use crate::scene::{Arena, Gate};
@@ -94,6 +95,8 @@ pub struct SwarmController {
     drone_pts: Vec<Vector2<f64>>,
     drone_grid: Grid,
     near: Vec<ObstacleView>,
+    /// This tick's obstacles with their narrow passages marked (`passage`).
+    views: Vec<ObstacleView>,
     discs: Vec<Disc>,
     staged: Vec<Ref>,
     /// Stage 8, [leader, followers…]: the estimate of each drone's onboard
@@ -212,6 +215,7 @@ impl SwarmController {
             near_reach_m: 0.0,
             drone_grid: Grid::new(),
             near: Vec::new(),
+            views: Vec::new(),
             discs: Vec::new(),
             onboard_i: vec![Vector2::zeros(); followers + 1],
             last_meas: vec![None; followers + 1],
@@ -221,7 +225,7 @@ impl SwarmController {
         })
     }
 
-    /// Model the drones' onboard position integral (stage 8); the default is
+    /// Model the drones' onboard position integral (stage 9); the default is
     /// [`OnboardIntegral::NONE`]. A property of the fleet that flies the
     /// setpoints, so the mission sets it from the fleet. An invalid model
     /// (negative or non-finite) is ignored.
@@ -283,6 +287,8 @@ impl SwarmController {
         goal_m: Vector2<f64>,
         obstacles: &[ObstacleView],
     ) -> Result<Self, ControlError> {
+        let mut views = obstacles.to_vec();
+        passage::mark(&self.cfg, &mut views);
         self.gate = GatePassage::plan(
             gate,
             self.leader_start_m,
@@ -290,7 +296,7 @@ impl SwarmController {
             &self.ring,
             self.params.separation,
             &self.cfg,
-            obstacles,
+            &views,
         )?;
         // The drones take off on the ring; the fold starts in the air.
         Ok(self)
@@ -366,11 +372,20 @@ impl SwarmController {
             return;
         }
         self.ensure_models(dt);
+        // Narrow passages open (`passage`) for every stage of this tick.
+        let mut views = std::mem::take(&mut self.views);
+        views.clear();
+        views.extend_from_slice(inp.obstacles);
+        passage::mark(&self.cfg, &mut views);
+        let inp = &TickInput {
+            obstacles: &views,
+            ..*inp
+        };
         if !self.started {
             self.start(inp);
         }
         self.observe(inp, dt);
-        self.leash(inp);
+        self.leash(inp, dt);
         let goal = self.goal(inp, &fence, dt);
         self.index_obstacles(inp.obstacles);
         self.drone_pts.clear();
@@ -405,6 +420,7 @@ impl SwarmController {
         }
         self.compensate(inp, &fence);
         self.write(out, &fence, inp.t_s, true);
+        self.views = views;
     }
 
     fn ensure_models(&mut self, dt: f64) {
@@ -450,21 +466,32 @@ impl SwarmController {
         self.last_meas.fill(None);
     }
 
-    /// Keep every reference within `leash_m` of its measured drone.
-    fn leash(&mut self, inp: &TickInput) {
-        let leash = self.cfg.leash_m;
-        let pull = |r: &mut Ref, meas: Option<Vector2<f64>>| {
-            if let Some(m) = meas {
+    /// Keep every reference within `leash_m` of its measured drone (and,
+    /// near a person, draw it in toward the person's leash; see `leash_m`).
+    fn leash(&mut self, inp: &TickInput, dt: f64) {
+        let cfg = self.cfg;
+        let top = self.cruise_mps * cfg.follower_max_speed_mps / cfg.max_speed_mps;
+        let pull = |r: &mut Ref, state: &AgentState| {
+            if let Some(m) = xy(&state.pos_m) {
+                // Where the drone will be in a tracking lag: it slows before
+                // it is there, not after.
+                let ahead = xy(&state.vel_mps).map_or(m, |v| m + v * cfg.tracking_lag_s);
+                let near_person = apf::soft_speed_cap(&cfg, ahead, top, inp.obstacles);
                 let d = r.p - m;
                 let n = d.norm();
+                // Drawn in toward the person's leash no faster than the
+                // speed limit (a person walking up does not make references
+                // jump), the plain leash at once.
+                let slow = (n - cfg.safety_speed_mps * dt).max(near_person * cfg.tracking_lag_s);
+                let leash = cfg.leash_m.min(slow);
                 if n > leash {
                     r.p = m + d * (leash / n);
                 }
             }
         };
-        pull(&mut self.leader, xy(&inp.leader.pos_m));
-        for (i, r) in self.followers.iter_mut().enumerate() {
-            pull(r, inp.followers.get(i).and_then(|s| xy(&s.pos_m)));
+        pull(&mut self.leader, &inp.leader);
+        for (r, s) in self.followers.iter_mut().zip(inp.followers) {
+            pull(r, s);
         }
     }
 

@@ -126,18 +126,18 @@ fn the_parameters_drive_the_flight() {
 fn targets_keep_clear_of_obstacles() {
     let cfg = ControlConfig::default();
     let obstacles = [
-        ObstacleView {
-            pos_m: Vector2::new(0.0, 0.05),
-            vel_mps: Vector2::zeros(),
-            radius_m: 0.25,
-            kind: ObstacleKind::Soft,
-        },
-        ObstacleView {
-            pos_m: Vector2::new(0.9, -0.3),
-            vel_mps: Vector2::zeros(),
-            radius_m: 0.1,
-            kind: ObstacleKind::Hard,
-        },
+        ObstacleView::new(
+            Vector2::new(0.0, 0.05),
+            Vector2::zeros(),
+            0.25,
+            ObstacleKind::Soft,
+        ),
+        ObstacleView::new(
+            Vector2::new(0.9, -0.3),
+            Vector2::zeros(),
+            0.1,
+            ObstacleKind::Hard,
+        ),
     ];
     let outs = fly(HARD, 4, &obstacles, 48 * 20);
     for o in &outs {
@@ -448,4 +448,56 @@ fn a_lagging_follower_has_right_of_way() {
         "the other keeps its full disc"
     );
     assert!(ctl.discs.iter().all(|d| d.radius_m >= ctl.gap_m));
+}
+
+/// How far the leader's reference has run ahead of a drone that never
+/// leaves its start (m), after `ticks`.
+fn lead_of_a_held_drone(obstacles: &[ObstacleView], ticks: usize) -> f64 {
+    let start = Vector2::new(-1.5, 0.0);
+    let mut ctl = SwarmController::new(HARD, 1, ControlConfig::default(), start, 1.0).unwrap();
+    let a = arena();
+    let pos = hovering_at_start(&ctl, &a);
+    let followers: Vec<AgentState> = pos[1..].iter().map(|p| agent(*p)).collect();
+    let mut out = TickOutput::default();
+    for k in 0..ticks {
+        let inp = TickInput {
+            t_s: k as f64 / 48.0,
+            dt_s: 1.0 / 48.0,
+            leader: agent(pos[0]),
+            followers: &followers,
+            goal_m: Vector2::new(1.5, 0.0),
+            obstacles,
+            arena: &a,
+        };
+        ctl.tick(&inp, &mut out);
+    }
+    (out.ref_pos_m[0].xy() - pos[0].xy()).norm()
+}
+
+#[test]
+fn near_a_person_a_reference_leads_its_drone_by_at_most_the_cap_times_the_lag() {
+    let cfg = ControlConfig::default();
+    // In the open the reference runs the whole leash ahead of a stuck drone
+    // (the leash is applied before this tick's step, at most a cruise
+    // step).
+    let step = cfg.max_speed_mps / 48.0;
+    let open = lead_of_a_held_drone(&[], 48 * 3);
+    assert!(
+        open >= cfg.leash_m - 1e-9 && open <= cfg.leash_m + step + 1e-9,
+        "{open}"
+    );
+    // Beside a person (0.55 m from the body) no further than 0.5 m/s × 0.5 s:
+    // a drone that fell behind is pulled on at about the slow speed.
+    let person = ObstacleView::new(
+        Vector2::new(-1.5, 0.8),
+        Vector2::zeros(),
+        0.25,
+        ObstacleKind::Soft,
+    );
+    let near = lead_of_a_held_drone(&[person], 48 * 3);
+    let want = cfg.soft_speed_mps * cfg.tracking_lag_s;
+    assert!(
+        near <= want + step + 1e-9 && near > 0.5 * want,
+        "{near} vs {want}"
+    );
 }
