@@ -3,9 +3,10 @@
 //! it (the Crazyflie firmware has no geofence). It clamps each setpoint into
 //! the geofence (the arena less the controller's margins), limits how far it
 //! moves from the last one sent (a speed limit), and keeps setpoints apart:
-//! where two are closer than the minimum separation, the later drone (the
-//! leader has right of way) keeps its previous, checked setpoint. Counts
-//! every intervention. Pure; allocation-free once warm.
+//! where two are closer than the minimum separation, the later drone keeps
+//! its previous, checked setpoint, or the other one where the later one did
+//! not move (the leader has right of way: it is never held). Counts every
+//! intervention. Pure; allocation-free once warm.
 
 use crate::control::safety::Fence;
 use crate::geometry::Grid;
@@ -137,16 +138,24 @@ impl SetpointGuard {
                         }
                     });
                 let Some(i) = too_close else { continue };
-                // The later drone yields (the leader never does).
-                let (keep, yield_) = (i.min(j), i.max(j));
-                match self.last[yield_] {
-                    Some(prev) if prev != setpoints[yield_] => {
-                        setpoints[yield_] = prev;
-                        self.pts[yield_] = prev.xy();
+                // The later drone yields; where it is held already (it did
+                // not move, the other moved into it), the other does, unless
+                // that is the leader (which never yields).
+                let (first, later) = (i.min(j), i.max(j));
+                let moved = |k: usize| self.last[k].filter(|prev| *prev != setpoints[k]);
+                let held = match (moved(later), moved(first)) {
+                    (Some(prev), _) => Some((later, prev)),
+                    (None, Some(prev)) if first != 0 => Some((first, prev)),
+                    _ => None,
+                };
+                match held {
+                    Some((k, prev)) => {
+                        setpoints[k] = prev;
+                        self.pts[k] = prev.xy();
                         self.stats.separation += 1;
                         changed = true;
                     }
-                    _ => conflict = Some((keep, yield_)),
+                    None => conflict = Some((first, later)),
                 }
             }
             if let Some((a, b)) = conflict {
@@ -232,6 +241,31 @@ mod tests {
         // Drones that were already too close cannot be fixed: refused.
         let mut g = guard(2);
         let mut sp = [Vector3::new(0.0, 0.0, 1.0), Vector3::new(0.05, 0.0, 1.0)];
+        assert!(g.apply(&mut sp, 1.0).is_err());
+    }
+
+    #[test]
+    fn a_follower_that_moves_into_a_still_one_is_held_not_the_still_one() {
+        let mut g = guard(3);
+        let start = [
+            Vector3::new(-1.0, 0.0, 1.0),
+            Vector3::new(0.0, 0.0, 1.0),
+            Vector3::new(0.3, 0.0, 1.0),
+        ];
+        g.begin(start);
+        // Follower 1 steps toward follower 2, which stays put.
+        let mut sp = [start[0], Vector3::new(0.2, 0.0, 1.0), start[2]];
+        g.apply(&mut sp, 1.0).unwrap();
+        assert_eq!(
+            sp[1], start[1],
+            "the one that moved keeps its last setpoint"
+        );
+        assert_eq!(sp[2], start[2]);
+        assert_eq!(g.stats().separation, 1);
+        // The leader moving into a still follower is not held: refused.
+        let mut g = guard(2);
+        g.begin([Vector3::new(0.0, 0.0, 1.0), Vector3::new(0.3, 0.0, 1.0)]);
+        let mut sp = [Vector3::new(0.2, 0.0, 1.0), Vector3::new(0.3, 0.0, 1.0)];
         assert!(g.apply(&mut sp, 1.0).is_err());
     }
 }
