@@ -1,4 +1,4 @@
-//! Stage 8 (the drones' onboard integral, estimated and cancelled) and the
+//! Stage 9 (the drones' onboard integral, estimated and cancelled) and the
 //! hold before a high-level landing.
 
 use super::*;
@@ -47,7 +47,7 @@ impl SwarmController {
         }
     }
 
-    /// Stage 8, first half: integrate what each drone's onboard controller
+    /// Stage 9, first half: integrate what each drone's onboard controller
     /// has integrated since the last tick, the setpoint it held minus its
     /// position (trapezoid over the two measurements), clipped as it clips.
     pub(super) fn observe(&mut self, inp: &TickInput, dt: f64) {
@@ -74,7 +74,7 @@ impl SwarmController {
         }
     }
 
-    /// Stage 8, second half: each setpoint is its reference less the pull
+    /// Stage 9, second half: each setpoint is its reference less the pull
     /// of the drone's onboard integral (`onboard.per_s` × the estimate), so
     /// the drone settles on the reference instead of overshooting it; then
     /// made safe from the reference (fence, obstacle keep-out discs). Where

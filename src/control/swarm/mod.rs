@@ -99,7 +99,7 @@ pub struct SwarmController {
     views: Vec<ObstacleView>,
     discs: Vec<Disc>,
     staged: Vec<Ref>,
-    /// Stage 8, [leader, followers…]: the estimate of each drone's onboard
+    /// Stage 9, [leader, followers…]: the estimate of each drone's onboard
     /// position-error integral (m·s), the drone's last measured position and
     /// the setpoint last sent (the reference less the integral's pull).
     onboard_i: Vec<Vector2<f64>>,

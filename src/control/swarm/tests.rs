@@ -39,6 +39,18 @@ fn fly(
     obstacles: &[ObstacleView],
     ticks: usize,
 ) -> Vec<TickOutput> {
+    fly_with(params, n, obstacles, ticks, true)
+}
+
+/// Fly from (−1.5, 0) toward (1.5, 0) with drones that sit on their targets
+/// (`drones_follow`) or never leave their starts.
+fn fly_with(
+    params: ImpedanceParams,
+    n: usize,
+    obstacles: &[ObstacleView],
+    ticks: usize,
+    drones_follow: bool,
+) -> Vec<TickOutput> {
     let start = Vector2::new(-1.5, 0.0);
     let mut ctl = SwarmController::new(params, n, ControlConfig::default(), start, 1.0).unwrap();
     let a = arena();
@@ -57,7 +69,9 @@ fn fly(
             arena: &a,
         };
         ctl.tick(&inp, &mut out);
-        pos.copy_from_slice(&out.targets_m);
+        if drones_follow {
+            pos.copy_from_slice(&out.targets_m);
+        }
         all.push(out.clone());
     }
     all
@@ -453,25 +467,9 @@ fn a_lagging_follower_has_right_of_way() {
 /// How far the leader's reference has run ahead of a drone that never
 /// leaves its start (m), after `ticks`.
 fn lead_of_a_held_drone(obstacles: &[ObstacleView], ticks: usize) -> f64 {
-    let start = Vector2::new(-1.5, 0.0);
-    let mut ctl = SwarmController::new(HARD, 1, ControlConfig::default(), start, 1.0).unwrap();
-    let a = arena();
-    let pos = hovering_at_start(&ctl, &a);
-    let followers: Vec<AgentState> = pos[1..].iter().map(|p| agent(*p)).collect();
-    let mut out = TickOutput::default();
-    for k in 0..ticks {
-        let inp = TickInput {
-            t_s: k as f64 / 48.0,
-            dt_s: 1.0 / 48.0,
-            leader: agent(pos[0]),
-            followers: &followers,
-            goal_m: Vector2::new(1.5, 0.0),
-            obstacles,
-            arena: &a,
-        };
-        ctl.tick(&inp, &mut out);
-    }
-    (out.ref_pos_m[0].xy() - pos[0].xy()).norm()
+    let outs = fly_with(HARD, 1, obstacles, ticks, false);
+    let last = outs.last().expect("at least one tick");
+    (last.ref_pos_m[0].xy() - Vector2::new(-1.5, 0.0)).norm()
 }
 
 #[test]
