@@ -131,7 +131,7 @@ impl GatePassage {
         let ramp_m = extent.max(separation_m).max(0.5);
         // Still obstacles in front of the opening or just past it narrow the
         // way the folded swarm flies: it folds to what they leave free.
-        let width = width.min(free_width(
+        let fold_width = width.min(free_width(
             centre,
             normal,
             along,
@@ -140,11 +140,11 @@ impl GatePassage {
             obstacles,
             cfg,
         ));
-        let fits = lateral <= 0.5 * width;
+        let fits = lateral <= 0.5 * fold_width;
         let folded = if fits {
             ring.to_vec()
         } else {
-            column_block(ring, normal, along, width, separation_m)
+            column_block(ring, normal, along, fold_width, separation_m)
         };
         let depth = folded
             .iter()
