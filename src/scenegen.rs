@@ -100,9 +100,7 @@ fn v(x: f64, y: f64) -> Vector2<f64> {
 
 /// Distance from `p` to the segment a–b.
 pub fn seg_dist(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
-    let ab = b - a;
-    let u = ((p - a).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
-    (a + ab * u - p).norm()
+    crate::geometry::segment_distance(p, a, b)
 }
 
 /// Distance between the segments a–b and c–d (points when the ends meet).

@@ -660,11 +660,7 @@ mod tests {
         p.offsets(&ring, 1.0, leader, &mut out);
         let on_way = |q: Vector2<f64>| {
             way.windows(2)
-                .map(|s| {
-                    let (a, b) = (s[0], s[1]);
-                    let u = ((q - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
-                    (a + (b - a) * u - q).norm()
-                })
+                .map(|s| crate::geometry::segment_distance(q, s[0], s[1]))
                 .fold(f64::INFINITY, f64::min)
         };
         for o in &out {

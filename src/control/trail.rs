@@ -4,6 +4,7 @@
 //! what the leader went round (a pair of people before a gate, a stand in
 //! front of it) instead of cutting through. Owns the breadcrumbs; pure.
 
+use crate::geometry::segment_fraction;
 use nalgebra::Vector2;
 use std::collections::VecDeque;
 
@@ -109,9 +110,8 @@ impl Trail {
         let mut best: Option<(f64, usize, f64)> = None; // distance, segment, fraction
         for k in 0..self.points.len() - 1 {
             let (a, b) = (self.points[k], self.points[k + 1]);
-            let ab = b - a;
-            let u = ((p - a).dot(&ab) / ab.norm_squared().max(1e-18)).clamp(0.0, 1.0);
-            let d = (a + ab * u - p).norm();
+            let u = segment_fraction(p, a, b);
+            let d = (a + (b - a) * u - p).norm();
             if best.is_none_or(|(bd, ..)| d < bd) {
                 best = Some((d, k, u));
             }

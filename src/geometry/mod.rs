@@ -16,3 +16,17 @@ pub mod grid;
 
 pub use contact::{ContactEvents, Pair};
 pub use grid::Grid;
+
+use nalgebra::Vector2;
+
+/// Where along the segment a–b (0 at a, 1 at b) the point nearest to `p`
+/// lies; 0 for a segment of no length.
+pub fn segment_fraction(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    let ab = b - a;
+    ((p - a).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0)
+}
+
+/// Distance from `p` to the segment a–b.
+pub fn segment_distance(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    (a + (b - a) * segment_fraction(p, a, b) - p).norm()
+}

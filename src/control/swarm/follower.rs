@@ -169,10 +169,9 @@ fn segment_clear(
     b: Vector2<f64>,
     near: &[ObstacleView],
 ) -> bool {
-    let ab = b - a;
     near.iter().all(|o| {
-        let u = ((o.pos_m - a).dot(&ab) / ab.norm_squared().max(1e-18)).clamp(0.0, 1.0);
-        (a + ab * u - o.pos_m).norm() >= o.radius_m + cfg.keep_out_m(o, DETOUR_SLACK_M)
+        crate::geometry::segment_distance(o.pos_m, a, b)
+            >= o.radius_m + cfg.keep_out_m(o, DETOUR_SLACK_M)
     })
 }
 
