@@ -8,15 +8,20 @@
 //! - `trail_m`: RMS of each follower's distance from its slot (leader +
 //!   offset, as the mission recorded it) while the leader cruises;
 //! - `radius_m`: mean follower–leader distance over the same samples;
-//! - `overshoot_m`: after the leader reaches the goal, how far a follower
-//!   swings past its slot along the way the swarm was flying (largest);
-//! - `settle_s`: after the leader reaches the goal, how long until every
-//!   follower stays within 0.05 m + 20 % of its error at that moment.
+//! - after the leader stops at the goal, the swarm hovers until every
+//!   follower is within 1 cm of its slot and every drone still (the
+//!   mission's settle stage with tight tolerances: the link's free response,
+//!   seen whole, as in a step-response test); from the drones' measured
+//!   positions, `overshoot_m`: how far a follower swings past its slot along
+//!   the way the swarm was flying (largest); `settle_s`: how long until
+//!   every follower stays within 1 cm + 10 % of its offset at the stop.
 //!
 //! Asserted, on both layouts unless said: a wider separation widens the
 //! formation; a larger force coefficient makes followers trail more; stiffer
-//! links trail less (hard layout); heavier links settle more slowly after
-//! the leader stops (soft layout). `SWEEP_PRINT=1` prints the table (the
+//! links trail less (hard layout); on the soft layout, heavier links settle
+//! more slowly, more damping overshoots less and settles sooner, and stiffer
+//! links settle sooner (the link's slowest decay rate, 0.10/s at k = 0.1
+//! against 0.15/s at k = 0.9). `SWEEP_PRINT=1` prints the table (the
 //! README's).
 //!
 //! Not asserted, because the mission does not show them (the table does):
@@ -24,10 +29,10 @@
 //!   decays in about 10 s, longer than the cruise): within one short flight
 //!   its trail never builds up, so a stiffer soft link, which also lets the
 //!   leader cruise faster (v ∝ √(k/m)), trails more here.
-//! - Damping, and mass on hard links: the leader speeds up and brakes over
-//!   about a second, slowly against a soft link's period (about 20 s) and
-//!   close to a hard one's, so no link overshoots measurably and hard links
-//!   settle within the drones' own tracking error either way.
+//! - Damping and mass on hard links: the leader's final approach slows it
+//!   with a time constant of about 0.7 s, slow against a hard link's period
+//!   (about 2.4 s / 2π), so a hard link follows it without overshoot and
+//!   settles within the drones' own tracking either way (about 1.2 s).
 
 use impedancegpt::flight::{fly, FlightConfig};
 use impedancegpt::params::{ImpedanceParams, EXAMPLE_HARD, EXAMPLE_SOFT, HARD_RANGES, SOFT_RANGES};
@@ -55,8 +60,23 @@ struct Shape {
     settle_s: f64,
 }
 
+/// The step-response protocol: after the leader stops at the goal the swarm
+/// hovers until every follower's reference is within `STILL_M` of its slot
+/// and every drone slower than `STILL_MPS` (the mission's settle stage, with
+/// tolerances tight enough that a link swinging through its slot is not taken
+/// for settled), so the link's free response is seen whole.
+const STILL_M: f64 = 0.01;
+const STILL_MPS: f64 = 0.01;
+
+fn config() -> FlightConfig {
+    let mut cfg = FlightConfig::default();
+    cfg.mission.settle_tolerance_m = STILL_M;
+    cfg.mission.settle_speed_mps = STILL_MPS;
+    cfg
+}
+
 fn shape(scene: &Scene, p: ImpedanceParams) -> Shape {
-    let f = fly(scene, p, &FlightConfig::default()).expect("the mission sets up");
+    let f = fly(scene, p, &config()).expect("the mission sets up");
     assert!(f.succeeded(), "{}: {:?} with {p:?}", scene.name, f.failure);
     let traj = &f.outcome.trajectory;
     let lead = &traj.samples[0];
@@ -80,28 +100,32 @@ fn shape(scene: &Scene, p: ImpedanceParams) -> Shape {
             }
         }
     }
-    // The way the swarm flew: start to goal.
+    // The link's free response after the stop, read from the references the
+    // controller commanded (the drones' own tracking error left out): how far
+    // a reference swings past its slot along the way the swarm was flying,
+    // and how long until it stays within `STILL_M` + 10 % of its offset at the
+    // stop.
     let (a, b) = (scene.start, scene.goal);
     let len = (b[0] - a[0]).hypot(b[1] - a[1]);
     let dir = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+    let off =
+        |s: &impedancegpt::report::Sample| s.slot_m.map(|o| [s.pos_m[0] - o[0], s.pos_m[1] - o[1]]);
     let (mut overshoot, mut settle) = (0.0f64, 0.0f64);
     for d in &traj.samples[1..] {
         let after: Vec<_> = d
             .iter()
-            .filter(|s| s.t_s >= arrived && s.slot_m.is_some())
+            .filter(|s| s.t_s >= arrived)
+            .filter_map(|s| off(s).map(|o| (s.t_s, o)))
             .collect();
-        let Some(first) = after.first() else { continue };
-        let e0 = err(first).unwrap_or(0.0);
-        let band = 0.05 + 0.2 * e0;
+        let Some((_, o0)) = after.first() else {
+            continue;
+        };
+        let band = STILL_M + 0.1 * o0[0].hypot(o0[1]);
         let mut last_out = arrived;
-        for s in &after {
-            let (Some(o), Some(e)) = (s.slot_m, err(s)) else {
-                continue;
-            };
-            let ahead = (s.pos_m[0] - o[0]) * dir[0] + (s.pos_m[1] - o[1]) * dir[1];
-            overshoot = overshoot.max(ahead);
-            if e > band {
-                last_out = s.t_s;
+        for (t, o) in &after {
+            overshoot = overshoot.max(o[0] * dir[0] + o[1] * dir[1]);
+            if o[0].hypot(o[1]) > band {
+                last_out = *t;
             }
         }
         settle = settle.max(last_out - arrived);
@@ -220,6 +244,11 @@ fn each_parameter_moves_the_formation_the_way_the_physics_says() {
             ),
             ("stiffness", "hard") => (b.trail_m < a.trail_m, "stiffer links trail less"),
             ("mass", "soft") => (b.settle_s > a.settle_s, "heavier links settle more slowly"),
+            ("stiffness", "soft") => (b.settle_s < a.settle_s, "stiffer links settle sooner"),
+            ("damping", "soft") => (
+                b.overshoot_m < a.overshoot_m && b.settle_s < a.settle_s,
+                "more damping overshoots less and settles sooner",
+            ),
             _ => continue,
         };
         if !ok {
