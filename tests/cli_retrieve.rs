@@ -51,8 +51,28 @@ fn text_query_prints_the_spec_json() {
     let m = v["matches"].as_array().unwrap();
     assert_eq!(m.len(), 4);
     assert_eq!(m[0]["id"], "soft-b2w-a0");
+    // Hybrid retrieval: what it read and why.
+    assert_eq!(v["query_features"]["kind"], "soft");
+    assert_eq!(v["query_features"]["before_gate"], 2);
+    assert!(v["confidence"].as_f64().unwrap() > 0.9);
+    assert!(v["reason"].as_str().is_some_and(|r| !r.is_empty()));
+}
+
+#[test]
+fn embedding_only_is_the_papers_nearest_neighbour() {
+    let v = json(&run(&[
+        "retrieve",
+        "--text",
+        "two humans before the gate, close together",
+        "--json",
+        "--top-k",
+        "5",
+        "--embedding-only",
+    ]));
+    assert!(v.get("query_features").is_none() && v.get("reason").is_none());
+    let m = v["matches"].as_array().unwrap();
     let d: Vec<f64> = m.iter().map(|x| x["distance"].as_f64().unwrap()).collect();
-    assert!(d.windows(2).all(|w| w[0] <= w[1]));
+    assert!(d.windows(2).all(|w| w[0] <= w[1]), "nearest first: {d:?}");
 }
 
 #[test]

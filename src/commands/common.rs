@@ -11,8 +11,9 @@ use crate::rag::db::{self, Database};
 use crate::rag::embed::Embedder;
 use crate::rag::index;
 use crate::rag::model;
+use crate::rag::query::{self, QueryFeatures};
 use crate::rag::report::Retrieved;
-use crate::rag::retrieve::{self, Index, Retrieval};
+use crate::rag::retrieve::{self, Index};
 use crate::scene::Scene;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -23,6 +24,8 @@ pub struct Retriever {
     pub db: Database,
     pub db_origin: String,
     pub index: Index,
+    /// The paper's plain nearest neighbour instead of hybrid retrieval.
+    pub embedding_only: bool,
 }
 
 /// Where verified databases are stamped (see `rag::index`).
@@ -74,6 +77,7 @@ pub fn load_retriever(global: &GlobalArgs) -> anyhow::Result<Retriever> {
         db,
         db_origin: origin,
         index,
+        embedding_only: false,
     })
 }
 
@@ -105,6 +109,15 @@ impl Query {
         }
     }
 
+    /// The features hybrid retrieval ranks by: those of what was seen,
+    /// exactly, or else those its text states.
+    pub fn features(&self) -> QueryFeatures {
+        match &self.observed {
+            Some(o) => QueryFeatures::exact(&o.features),
+            None => query::parse(&self.description),
+        }
+    }
+
     /// What perception saw: its description and its obstacles.
     pub fn of_perception(p: &Perception) -> Query {
         Query {
@@ -133,16 +146,30 @@ impl<'a> Seen<'a> {
 
 impl Retriever {
     /// The one retrieval path: embed the query's description, find the
-    /// nearest scenarios, and report them with what was seen. The
+    /// nearest scenarios, re-rank them by the features the query states
+    /// (read from its text, or exactly those of what was seen) unless
+    /// `embedding_only`, and report them with what was seen. The
     /// description must not be empty.
     pub fn retrieve(&self, query: Query, top_k: usize) -> anyhow::Result<Retrieved> {
-        let r = self.nearest(&query.description, top_k)?;
-        Ok(Retrieved::new(
-            &self.db,
-            query.description,
-            query.observed,
-            &r,
-        ))
+        let vector = self.embed_query(&query.description)?;
+        if self.embedding_only {
+            let r =
+                retrieve::retrieve(&self.db, &self.index, &vector, top_k).map_err(error::input)?;
+            return Ok(Retrieved::new(
+                &self.db,
+                query.description,
+                query.observed,
+                &r,
+            ));
+        }
+        let features = query.features();
+        let (r, choice) =
+            retrieve::retrieve_hybrid(&self.db, &self.index, &vector, &features, top_k)
+                .map_err(error::input)?;
+        Ok(
+            Retrieved::new(&self.db, query.description, query.observed, &r)
+                .with_hybrid(features, &choice),
+        )
     }
 
     /// Describe a scene from its ground truth and retrieve (what `simulate`,
@@ -164,8 +191,8 @@ impl Retriever {
         }
     }
 
-    /// Embed a description and search; the description must not be empty.
-    fn nearest(&self, description: &str, top_k: usize) -> anyhow::Result<Retrieval> {
+    /// Embed a description; it must not be empty.
+    fn embed_query(&self, description: &str) -> anyhow::Result<Vec<f32>> {
         if description.trim().is_empty() {
             return Err(error::input(anyhow::anyhow!("the query text is empty")));
         }
@@ -174,7 +201,7 @@ impl Retriever {
             .embed(description)
             .map_err(error::input)
             .context("embedding the query")?;
-        retrieve::retrieve(&self.db, &self.index, &e.vector, top_k).map_err(error::input)
+        Ok(e.vector)
     }
 }
 
@@ -186,9 +213,9 @@ pub fn human(r: &Retrieved) -> String {
         .iter()
         .map(|m| format!("{} ({:.4})", m.id, m.distance))
         .collect();
-    format!(
+    let mut out = format!(
         "query:      {}\n\
-         nearest:    {} (squared L2 distance {:.4})\n            {}\n\
+         chosen:     {} (squared L2 distance {:.4})\n            {}\n\
          params:     mass {:.2} kg, stiffness {:.2} N/m, damping {:.2} N·s/m, \
          force {:.2} N, separation {:.2} m\n\
          matches:    {}\n",
@@ -202,5 +229,9 @@ pub fn human(r: &Retrieved) -> String {
         p.force,
         p.separation,
         others.join(", ")
-    )
+    );
+    if let (Some(c), Some(why)) = (r.confidence, &r.reason) {
+        out.push_str(&format!("confidence: {c:.2} ({why})\n"));
+    }
+    out
 }

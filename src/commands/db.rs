@@ -22,7 +22,26 @@ pub enum DbCommand {
     Build(BuildArgs),
     /// Validate a database fully, re-embedding every description to check the cache.
     Check,
+    /// Retrieval accuracy on a labelled set of queries: hybrid retrieval and
+    /// the paper's embedding-only nearest neighbour side by side (exact
+    /// features, kind, and unsafe choices: people given stiff parameters).
+    Eval(EvalArgs),
 }
+
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// The labelled queries, JSON Lines: {"text": …, "features": {"kind",
+    /// "before_gate", "after_gate", "spacing_before", "spacing_after",
+    /// "moving", "moving_goal"}, "note": …} (blank and # lines skipped).
+    #[arg(long, value_name = "FILE", default_value = DEFAULT_CASES)]
+    pub cases: PathBuf,
+    /// List every case hybrid retrieval did not get exactly right.
+    #[arg(long)]
+    pub show_misses: bool,
+}
+
+/// The labelled set shipped with the project (hand-written queries).
+pub const DEFAULT_CASES: &str = "assets/eval/retrieval-cases.jsonl";
 
 #[derive(Debug, clap::Args)]
 pub struct BuildArgs {
@@ -48,6 +67,7 @@ pub fn run(cmd: DbCommand, global: &GlobalArgs) -> anyhow::Result<u8> {
     match cmd {
         DbCommand::Build(args) => build(args, global),
         DbCommand::Check => check(global),
+        DbCommand::Eval(args) => super::db_eval::run(args, global),
     }
 }
 

@@ -5,6 +5,7 @@
 pub mod batch;
 pub mod common;
 pub mod db;
+pub mod db_eval;
 pub mod demo;
 pub mod describe;
 pub mod embed;

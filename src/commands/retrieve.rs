@@ -35,6 +35,10 @@ pub struct RetrieveArgs {
     pub goal: Option<[f64; 2]>,
     #[command(flatten)]
     pub perception: PerceptionFlags,
+    /// The paper's plain embedding nearest neighbour, without re-ranking by
+    /// the features read from the text (for comparison; see `db eval`).
+    #[arg(long)]
+    pub embedding_only: bool,
     /// How many nearest scenarios to list.
     #[arg(long, default_value_t = DEFAULT_TOP_K as u64, value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub top_k: u64,
@@ -84,10 +88,11 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             "give one of --text, --text-file, --scene or --image with --start and --goal"
         )));
     };
-    let retriever = match preloaded {
+    let mut retriever = match preloaded {
         Some(r) => r,
         None => load_retriever(global)?,
     };
+    retriever.embedding_only = args.embedding_only;
     for q in queries {
         let r = retriever.retrieve(q, top_k)?;
         if global.json {

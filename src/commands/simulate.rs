@@ -384,6 +384,9 @@ pub(crate) mod tests {
                 id: id.into(),
                 distance: 0.0,
             }],
+            query_features: None,
+            confidence: None,
+            reason: None,
         }
         .into()
     }

@@ -6,7 +6,10 @@
 pub mod catalog;
 pub mod db;
 pub mod embed;
+pub mod eval;
+pub mod hybrid;
 pub mod index;
 pub mod model;
+pub mod query;
 pub mod report;
 pub mod retrieve;

@@ -10,6 +10,8 @@
 use crate::describe::{Features, Observed};
 use crate::params::ImpedanceParams;
 use crate::rag::db::{Database, Scenario};
+use crate::rag::hybrid::Choice;
+use crate::rag::query::QueryFeatures;
 use crate::rag::retrieve::Retrieval;
 use serde::Serialize;
 
@@ -40,8 +42,16 @@ pub struct Retrieved {
     pub distance: f64,
     /// The nearest scenario's parameters, checked by the guardrail.
     pub params: ImpedanceParams,
-    /// The top-k scenarios, nearest first (the first is `scenario`).
+    /// The top-k scenarios, best first (the first is `scenario`).
     pub matches: Vec<MatchRef>,
+    /// Hybrid retrieval only: the features read from the text (or taken
+    /// from what was seen), 0–1 confidence, and why this scenario.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub query_features: Option<QueryFeatures>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 /// Parameters given instead of retrieved.
@@ -108,7 +118,18 @@ impl Retrieved {
                     distance: f64::from(m.distance),
                 })
                 .collect(),
+            query_features: None,
+            confidence: None,
+            reason: None,
         }
+    }
+
+    /// With what hybrid retrieval read and decided.
+    pub fn with_hybrid(mut self, features: QueryFeatures, choice: &Choice) -> Retrieved {
+        self.query_features = Some(features);
+        self.confidence = Some(choice.confidence);
+        self.reason = Some(choice.reason.clone());
+        self
     }
 }
 

@@ -1,12 +1,16 @@
 //! Nearest-neighbour search over the scenario embeddings and the guardrail on
 //! what it returns. Exact brute force by squared L2 between unit vectors (what
 //! FAISS IndexFlatL2 reports), exact at any size; ties go to the earlier
-//! scenario. The parameters of the match are checked against the safe range of
-//! the scenario's kind before anyone prints or flies them. Pure.
+//! scenario. Hybrid retrieval re-ranks the same distances by the query's
+//! stated features (`hybrid`). The parameters of the match are checked
+//! against the safe range of the scenario's kind before anyone prints or
+//! flies them. Pure.
 
 use crate::params::{ImpedanceParams, RangeError};
 use crate::rag::db::Database;
 use crate::rag::embed::EMBEDDING_DIM;
+use crate::rag::hybrid::{self, Choice};
+use crate::rag::query::QueryFeatures;
 
 /// Row-major matrix of unit embeddings, one row per scenario.
 #[derive(Debug, Clone)]
@@ -108,7 +112,8 @@ pub fn squared_l2(a: &[f32], b: &[f32]) -> f32 {
         .sum::<f64>() as f32
 }
 
-/// Search and apply the guardrail to the nearest scenario's parameters.
+/// Search and apply the guardrail to the nearest scenario's parameters
+/// (the paper's plain nearest neighbour).
 pub fn retrieve(
     db: &Database,
     index: &Index,
@@ -116,8 +121,37 @@ pub fn retrieve(
     top_k: usize,
 ) -> Result<Retrieval, RetrieveError> {
     let matches = index.search(query, top_k)?;
-    let best = matches[0];
-    let scenario = &db.scenarios[best.index];
+    checked(db, matches)
+}
+
+/// Hybrid retrieval: every scenario's embedding distance, re-ranked by the
+/// features the query states (`hybrid::choose`), the guardrail on the
+/// chosen one; the top `top_k` of the hybrid ranking are the matches.
+pub fn retrieve_hybrid(
+    db: &Database,
+    index: &Index,
+    query: &[f32],
+    features: &QueryFeatures,
+    top_k: usize,
+) -> Result<(Retrieval, Choice), RetrieveError> {
+    let all = index.search(query, index.len())?;
+    let choice = hybrid::choose(db, features, &all);
+    let matches: Vec<Match> = choice
+        .ranked
+        .iter()
+        .take(top_k.max(1))
+        .map(|&(index, _, distance)| Match { index, distance })
+        .collect();
+    if matches.is_empty() {
+        return Err(RetrieveError::Empty);
+    }
+    Ok((checked(db, matches)?, choice))
+}
+
+/// The first of `matches` (non-empty) with its parameters checked.
+fn checked(db: &Database, matches: Vec<Match>) -> Result<Retrieval, RetrieveError> {
+    let best = *matches.first().ok_or(RetrieveError::Empty)?;
+    let scenario = db.scenarios.get(best.index).ok_or(RetrieveError::Empty)?;
     // Validated on load, checked again here: nothing unchecked is ever flown.
     let kind = scenario
         .features
