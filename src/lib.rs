@@ -9,6 +9,7 @@
 pub mod cli;
 pub mod commands;
 pub mod control;
+pub mod dbtune;
 pub mod describe;
 pub mod error;
 pub mod fleet;

@@ -216,3 +216,31 @@ fn db_check_passes_on_the_shipped_database() {
     let o = run(&["db", "check", "--json"]);
     assert_eq!(json(&o)["scenarios"], 40);
 }
+
+#[test]
+fn works_from_any_directory_with_the_built_in_database() {
+    // No scenarios.json in the working directory, none installed.
+    let cwd = tempfile::tempdir().unwrap();
+    let data = tempfile::tempdir().unwrap();
+    let run_in = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_impedancegpt"))
+            .current_dir(cwd.path())
+            .env("XDG_DATA_HOME", data.path())
+            .args(args)
+            .output()
+            .expect("the binary runs")
+    };
+    let o = run_in(&["retrieve", "--text", "one human before the gate", "--json"]);
+    let v = json(&o);
+    assert_eq!(v["scenario"]["id"], "soft-b1-a0");
+    assert!(
+        stderr(&o).contains("built-in"),
+        "says which database: {}",
+        stderr(&o)
+    );
+    // A scenarios.json in the working directory wins, and a broken one is an error.
+    std::fs::write(cwd.path().join("scenarios.json"), "{").unwrap();
+    let o = run_in(&["retrieve", "--text", "one human before the gate", "--json"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("scenarios.json"), "{}", stderr(&o));
+}

@@ -34,9 +34,10 @@ fn rate(v: &Value, way: &str, what: &str) -> f64 {
 
 #[test]
 fn hybrid_retrieval_beats_the_embedding_alone_and_is_never_unsafe() {
-    for (cases, min_exact) in [
-        ("assets/eval/retrieval-cases.jsonl", 0.9),
-        ("assets/eval/retrieval-heldout.jsonl", 0.65),
+    // (set, least exact rate, least kind rate of the hybrid)
+    for (cases, min_exact, min_kind) in [
+        ("assets/eval/retrieval-cases.jsonl", 0.95, 1.0),
+        ("assets/eval/retrieval-heldout.jsonl", 0.65, 0.85),
     ] {
         let v = eval(cases);
         assert!(v["cases"].as_u64().unwrap() >= 70, "{cases}");
@@ -49,6 +50,8 @@ fn hybrid_retrieval_beats_the_embedding_alone_and_is_never_unsafe() {
             rate(&v, "embedding_only", "exact_rate"),
         );
         assert!(h >= min_exact, "{cases}: hybrid exact {h}");
+        let k = rate(&v, "hybrid", "kind_rate");
+        assert!(k >= min_kind, "{cases}: hybrid kind {k}");
         assert!(
             h > e + 0.3,
             "{cases}: hybrid {h} against embedding-only {e}"

@@ -34,25 +34,34 @@ pub fn stamp_dir() -> Option<PathBuf> {
 }
 
 /// Find the database file: `--db`, else the default places.
-pub fn db_path(global: &GlobalArgs) -> anyhow::Result<PathBuf> {
-    if let Some(p) = &global.db {
-        return Ok(p.clone());
+/// The database committed with this build (the repository's
+/// scenarios.json), used when no file is found: the binary works from any
+/// directory.
+pub const BUILTIN_DB: &str = include_str!("../../scenarios.json");
+/// How reports and errors name the built-in database.
+pub const BUILTIN_DB_ORIGIN: &str = "the built-in scenarios.json";
+
+/// The database's text and how to name it: `--db`, else the first
+/// scenarios.json of [`db::default_paths`], else the built-in copy (said on
+/// stderr unless `--quiet`).
+pub fn read_db(global: &GlobalArgs) -> anyhow::Result<(String, String)> {
+    let path = match &global.db {
+        Some(p) => Some(p.clone()),
+        None => db::default_paths().into_iter().find(|p| p.is_file()),
+    };
+    let Some(path) = path else {
+        if !global.quiet {
+            eprintln!("note: no scenarios.json here or installed; using {BUILTIN_DB_ORIGIN}");
+        }
+        return Ok((BUILTIN_DB.to_string(), BUILTIN_DB_ORIGIN.to_string()));
+    };
+    let origin = path.display().to_string();
+    if global.verbose > 0 {
+        eprintln!("database: {origin}");
     }
-    let candidates = db::default_paths();
-    candidates
-        .iter()
-        .find(|p| p.is_file())
-        .cloned()
-        .ok_or_else(|| {
-            error::input(anyhow::anyhow!(
-                "no scenarios.json found (looked in {}); pass --db PATH",
-                candidates
-                    .iter()
-                    .map(|p| p.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ))
-        })
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| error::input(anyhow::anyhow!("{origin}: cannot read the database: {e}")))?;
+    Ok((text, origin))
 }
 
 pub fn load_embedder(global: &GlobalArgs) -> anyhow::Result<Embedder> {
@@ -64,10 +73,7 @@ pub fn load_embedder(global: &GlobalArgs) -> anyhow::Result<Embedder> {
 
 /// Load the embedder, the database and its index.
 pub fn load_retriever(global: &GlobalArgs) -> anyhow::Result<Retriever> {
-    let path = db_path(global)?;
-    let origin = path.display().to_string();
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| error::input(anyhow::anyhow!("{origin}: cannot read the database: {e}")))?;
+    let (text, origin) = read_db(global)?;
     let db = Database::from_json_str(&text, &origin).map_err(error::input)?;
     let embedder = load_embedder(global)?;
     let index = index::build_index(&db, &text, &origin, &embedder, stamp_dir().as_deref())

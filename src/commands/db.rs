@@ -3,7 +3,8 @@
 //! database fully (the embedding cache re-derived from the model, no stamps).
 
 use crate::cli::GlobalArgs;
-use crate::commands::common::{db_path, load_embedder};
+use crate::commands::common::{load_embedder, read_db};
+use crate::dbtune;
 use crate::describe;
 use crate::error;
 use crate::rag::catalog;
@@ -12,13 +13,15 @@ use crate::rag::embed::EMBEDDING_DIM;
 use crate::rag::index;
 use crate::rag::model::{MODEL_NAME, MODEL_SHA256};
 use anyhow::Context;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Subcommand)]
 pub enum DbCommand {
     /// Regenerate the database from the 40-scenario coverage grid: writes one
     /// scene file per scenario and scenarios.json with canonical descriptions,
-    /// parameters and the embedding cache.
+    /// parameters tuned by simulation (each scenario flown with 2 and 4
+    /// followers over several seeds; see `--method`) and the embedding cache.
     Build(BuildArgs),
     /// Validate a database fully, re-embedding every description to check the cache.
     Check,
@@ -45,10 +48,25 @@ pub const DEFAULT_CASES: &str = "assets/eval/retrieval-cases.jsonl";
 
 #[derive(Debug, clap::Args)]
 pub struct BuildArgs {
-    /// How parameters are chosen. `provisional`: inside the paper's Table 1 range
-    /// of each scenario's kind, not yet tuned by simulation.
-    #[arg(long, value_enum, default_value = "provisional")]
+    /// How parameters are chosen. `simulate`: a coarse-to-fine search of the
+    /// Table 1 box of each scenario's kind, every candidate flown in the
+    /// simulator (constraints: goal, no collision, 0.3 m from people,
+    /// through the gate; objective: soft — clearance, compliant smooth
+    /// motion; hard — tight formation, small deflection, short time).
+    /// `provisional`: inside the box, untuned.
+    #[arg(long, value_enum, default_value = "simulate")]
     pub method: Method,
+    /// Seed of the search (its coarse points and the flights' seeds): the
+    /// same seed gives the same database.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// A small search (one seed, few candidates): for tests.
+    #[arg(long)]
+    pub quick: bool,
+    /// Tune only these scenario ids (repeat); the others keep the parameters
+    /// of the database in --db (or the built-in one).
+    #[arg(long, value_name = "ID")]
+    pub only: Vec<String>,
     /// Where to write the database.
     #[arg(long, default_value = "scenarios.json")]
     pub out: PathBuf,
@@ -60,6 +78,7 @@ pub struct BuildArgs {
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum Method {
+    Simulate,
     Provisional,
 }
 
@@ -92,9 +111,24 @@ fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
 }
 
 fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
-    let Method::Provisional = args.method;
     let embedder = load_embedder(global)?;
     let designs = catalog::designs();
+    if let Some(bad) = args
+        .only
+        .iter()
+        .find(|id| !designs.iter().any(|d| &d.id == *id))
+    {
+        return Err(error::input(anyhow::anyhow!(
+            "--only: no scenario {bad:?} in the coverage grid"
+        )));
+    }
+    // Scenarios not re-tuned keep what the current database holds.
+    let previous = if args.only.is_empty() {
+        None
+    } else {
+        let (text, origin) = read_db(global)?;
+        Some(Database::from_json_str(&text, &origin).map_err(error::input)?)
+    };
     let db_dir = args
         .out
         .parent()
@@ -103,6 +137,31 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         .to_path_buf();
     std::fs::create_dir_all(&args.scenes_dir)
         .with_context(|| format!("creating {}", args.scenes_dir.display()))?;
+    let search = if args.quick {
+        dbtune::SearchConfig::QUICK
+    } else {
+        dbtune::SearchConfig::FULL
+    };
+    let tuned_ids: Vec<&str> = designs
+        .iter()
+        .map(|d| d.id.as_str())
+        .filter(|id| args.only.is_empty() || args.only.iter().any(|o| o == id))
+        .collect();
+    let bar = (matches!(args.method, Method::Simulate)
+        && std::io::stderr().is_terminal()
+        && !global.quiet)
+        .then(|| {
+            let b = indicatif::ProgressBar::new(tuned_ids.len() as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} scenarios, {elapsed} (eta {eta}) {msg}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+    let started = std::time::Instant::now();
+    let (mut flights, mut infeasible) = (0usize, Vec::new());
     let mut scenarios = Vec::with_capacity(designs.len());
     for d in &designs {
         let scene_path = args.scenes_dir.join(format!("{}.json", d.id));
@@ -110,25 +169,90 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             &scene_path,
             &(serde_json::to_string_pretty(&d.scene)? + "\n"),
         )?;
+        let kept = previous
+            .as_ref()
+            .filter(|_| !tuned_ids.contains(&d.id.as_str()))
+            .and_then(|db| db.find(&d.id));
+        let (params, provenance) = match (kept, args.method) {
+            (Some(s), _) => (s.params, s.provenance.clone()),
+            (None, Method::Provisional) => (
+                catalog::provisional_params(&d.features),
+                Provenance {
+                    method: "provisional".into(),
+                    followers: vec![],
+                    seeds: vec![],
+                    score: None,
+                    metrics: Default::default(),
+                    note: Some(
+                        "inside the paper's Table 1 range of the scenario's kind; not yet \
+                         tuned by simulation"
+                            .into(),
+                    ),
+                },
+            ),
+            (None, Method::Simulate) => {
+                if let Some(b) = &bar {
+                    b.set_message(d.id.clone());
+                } else if !global.quiet {
+                    eprintln!("tuning {} …", d.id);
+                }
+                let t = dbtune::tune(&d.scene, d.features.kind, search, args.seed);
+                flights += t.flights;
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+                if !t.best.feasible() {
+                    infeasible.push(format!(
+                        "{}: no set met every constraint (best violation {:.3} with {:?})",
+                        d.id, t.best.violation, t.best.params
+                    ));
+                }
+                let mut metrics = serde_json::Map::new();
+                for m in &t.best.sizes {
+                    metrics.insert(
+                        format!("followers_{}", m.followers),
+                        serde_json::to_value(m)?,
+                    );
+                }
+                metrics.insert("evaluations".into(), t.evaluations.into());
+                metrics.insert("flights".into(), t.flights.into());
+                (
+                    t.best.params,
+                    Provenance {
+                        method: format!(
+                            "simulate: coarse-to-fine search of the Table 1 box ({} Halton \
+                             points and the centre, {} rounds of ±step refinement), search \
+                             seed {}",
+                            search.coarse, search.refine_rounds, args.seed
+                        ),
+                        followers: dbtune::FOLLOWERS.to_vec(),
+                        seeds: t.seeds.clone(),
+                        score: Some(t.best.score),
+                        metrics,
+                        note: Some(dbtune::OBJECTIVE.into()),
+                    },
+                )
+            }
+        };
         scenarios.push(Scenario {
             id: d.id.clone(),
             description: describe::description(&d.features),
             features: d.features,
-            params: catalog::provisional_params(&d.features),
+            params,
             scene: Some(relative_to(&scene_path, &db_dir)),
-            provenance: Provenance {
-                method: "provisional".into(),
-                followers: vec![],
-                score: None,
-                metrics: Default::default(),
-                note: Some(
-                    "inside the paper's Table 1 range of the scenario's kind; not yet tuned \
-                     by simulation"
-                        .into(),
-                ),
-            },
+            provenance,
             embedding: None,
         });
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    if !infeasible.is_empty() {
+        return Err(anyhow::anyhow!(
+            "no database written: {} scenario(s) without a set that meets the constraints:\n  {}",
+            infeasible.len(),
+            infeasible.join("\n  ")
+        ));
     }
     let texts: Vec<&str> = scenarios.iter().map(|s| s.description.as_str()).collect();
     let embeddings = embedder
@@ -150,17 +274,27 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     db.validate()
         .map_err(|(f, m)| anyhow::anyhow!("built an invalid database: {f}: {m}"))?;
     write_file(&args.out, &(serde_json::to_string_pretty(&db)? + "\n"))?;
+    let method = match args.method {
+        Method::Simulate => "simulate",
+        Method::Provisional => "provisional",
+    };
+    let wall_s = started.elapsed().as_secs_f64();
     if global.json {
         println!(
             "{}",
             serde_json::json!({ "out": args.out, "scenarios": db.scenarios.len(),
-                                "scenes_dir": args.scenes_dir, "method": "provisional" })
+                                "scenes_dir": args.scenes_dir, "method": method,
+                                "tuned": tuned_ids.len(), "flights": flights,
+                                "quick": args.quick, "seed": args.seed, "wall_s": wall_s })
         );
     } else if !global.quiet {
         eprintln!(
-            "wrote {} ({} scenarios) and their scenes in {}",
+            "wrote {} ({} scenarios, {} tuned by {} simulated flights in {:.0} s) and their scenes in {}",
             args.out.display(),
             db.scenarios.len(),
+            if matches!(args.method, Method::Simulate) { tuned_ids.len() } else { 0 },
+            flights,
+            wall_s,
             args.scenes_dir.display()
         );
     }
@@ -168,10 +302,7 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
 }
 
 fn check(global: &GlobalArgs) -> anyhow::Result<u8> {
-    let path = db_path(global)?;
-    let origin = path.display().to_string();
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| error::input(anyhow::anyhow!("{origin}: cannot read: {e}")))?;
+    let (text, origin) = read_db(global)?;
     let db = Database::from_json_str(&text, &origin).map_err(error::input)?;
     let embedder = load_embedder(global)?;
     index::build_index(&db, &text, &origin, &embedder, None).map_err(error::input)?;

@@ -4,7 +4,7 @@
 //! the goal is not reached or anything collided.
 
 use crate::cli::GlobalArgs;
-use crate::commands::common::{db_path, load_retriever, Retriever, Seen};
+use crate::commands::common::{load_retriever, read_db, Retriever, Seen};
 use crate::error;
 use crate::flight::{self, FlightConfig};
 use crate::params::ImpedanceParams;
@@ -110,12 +110,11 @@ pub fn choose_params_with(
         }
         .into());
     }
-    let db_file = db_path(global)?;
-    let db = Database::load(&db_file).map_err(error::input)?;
+    let (text, origin) = read_db(global)?;
+    let db = Database::from_json_str(&text, &origin).map_err(error::input)?;
     let Some(s) = db.find(spec) else {
         return Err(error::input(anyhow::anyhow!(
-            "--params: {spec:?} is neither `auto`, a file, nor a scenario id of {}",
-            db_file.display()
+            "--params: {spec:?} is neither `auto`, a file, nor a scenario id of {origin}"
         )));
     };
     check_for_scene(

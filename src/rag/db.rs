@@ -67,6 +67,9 @@ pub struct Provenance {
     /// Follower counts simulated.
     #[serde(default)]
     pub followers: Vec<u32>,
+    /// The flights' seeds (start jitter, when walking people set off).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seeds: Vec<u64>,
     /// Objective score of the chosen parameters (None when not simulated).
     #[serde(default)]
     pub score: Option<f64>,

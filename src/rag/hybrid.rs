@@ -25,6 +25,10 @@ pub const SPACING_PENALTY: f64 = 1.0;
 pub const MOTION_PENALTY: f64 = 2.0;
 /// Motion the text does not mention: a static scene is the likelier reading.
 pub const UNSTATED_MOTION_PENALTY: f64 = 0.5;
+/// Per obstacle on a side the text does not mention while it counts the
+/// other ("one human before the gate"): an empty side is the likelier
+/// reading.
+pub const UNSTATED_SIDE_PENALTY: f64 = 0.5;
 /// A hard scenario for a text that names people: never chosen while any
 /// other is left (the safety rule).
 pub const UNSAFE_PENALTY: f64 = 100.0;
@@ -55,6 +59,13 @@ pub fn penalty(q: &QueryFeatures, s: &Features) -> f64 {
     }
     if let Some(a) = q.after_gate {
         p += COUNT_PENALTY * diff(a, s.after_gate);
+    }
+    if q.total.is_none() {
+        match (q.before_gate, q.after_gate) {
+            (Some(_), None) => p += UNSTATED_SIDE_PENALTY * f64::from(s.after_gate),
+            (None, Some(_)) => p += UNSTATED_SIDE_PENALTY * f64::from(s.before_gate),
+            _ => {}
+        }
     }
     if let (Some(t), true) = (q.total, q.before_gate.is_none() || q.after_gate.is_none()) {
         p += TOTAL_PENALTY * diff(t, s.before_gate + s.after_gate);

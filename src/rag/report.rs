@@ -208,6 +208,7 @@ mod tests {
             provenance: Provenance {
                 method: "provisional".into(),
                 followers: vec![],
+                seeds: vec![],
                 score: None,
                 metrics: serde_json::Map::new(),
                 note: None,
