@@ -1,6 +1,6 @@
 //! The shipped database and scenes, without the model: scenarios.json must be
-//! what the coverage grid and `describe` produce, and every shipped scene must
-//! parse.
+//! what the coverage grid and `describe` produce, its tuned entries carry the
+//! measurements that justify them, and every shipped scene must parse.
 
 use impedancegpt::describe;
 use impedancegpt::rag::catalog;
@@ -17,6 +17,7 @@ fn scenarios_json_is_the_coverage_grid() {
     let db = Database::load(&root().join("scenarios.json")).unwrap();
     let designs = catalog::designs();
     assert_eq!(db.scenarios.len(), 40);
+    let mut provisional = 0;
     for (s, d) in db.scenarios.iter().zip(&designs) {
         assert_eq!(s.id, d.id);
         assert_eq!(s.features, d.features, "{}", s.id);
@@ -34,8 +35,28 @@ fn scenarios_json_is_the_coverage_grid() {
         // Its scene file exists and has the scenario's features.
         let scene = Scene::load(&root().join(s.scene.as_deref().unwrap())).unwrap();
         assert_eq!(describe::features(&scene), s.features, "{}", s.id);
-        assert_eq!(s.provenance.method, "provisional");
+        // Tuned by simulation, with the measurements that justify the set
+        // (every flight of both swarm sizes met the constraints), or
+        // plainly marked provisional.
+        let p = &s.provenance;
+        if p.method == "provisional" {
+            provisional += 1;
+            continue;
+        }
+        assert!(p.method.starts_with("simulate"), "{}: {}", s.id, p.method);
+        assert_eq!(p.followers, vec![2, 4], "{}", s.id);
+        assert!(!p.seeds.is_empty() && p.score.is_some_and(f64::is_finite), "{}", s.id);
+        for n in ["followers_2", "followers_4"] {
+            let m = &p.metrics[n];
+            assert_eq!(m["succeeded"], m["flights"], "{} {n}", s.id);
+            assert_eq!(m["gate_misses"], 0, "{} {n}", s.id);
+            if let Some(c) = m["min_clearance_soft_m"].as_f64() {
+                assert!(c >= 0.3, "{} {n}: {c} m from a person", s.id);
+            }
+        }
     }
+    // The six soft layouts for which no set met every constraint (README).
+    assert!(provisional <= 6, "{provisional} untuned entries");
 }
 
 #[test]

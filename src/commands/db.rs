@@ -70,9 +70,10 @@ pub struct BuildArgs {
     /// Where to write the database.
     #[arg(long, default_value = "scenarios.json")]
     pub out: PathBuf,
-    /// Where to write the scenario scene files (paths in the database are
-    /// relative to the database's folder).
-    #[arg(long, default_value = "assets/scenes/db")]
+    /// Where to write the scenario scene files (one per scenario, generated
+    /// from the coverage grid; paths in the database are relative to the
+    /// database's folder).
+    #[arg(long, visible_alias = "scenes", default_value = "assets/scenes/db")]
     pub scenes_dir: PathBuf,
 }
 
