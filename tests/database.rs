@@ -45,7 +45,11 @@ fn scenarios_json_is_the_coverage_grid() {
         }
         assert!(p.method.starts_with("simulate"), "{}: {}", s.id, p.method);
         assert_eq!(p.followers, vec![2, 4], "{}", s.id);
-        assert!(!p.seeds.is_empty() && p.score.is_some_and(f64::is_finite), "{}", s.id);
+        assert!(
+            !p.seeds.is_empty() && p.score.is_some_and(f64::is_finite),
+            "{}",
+            s.id
+        );
         for n in ["followers_2", "followers_4"] {
             let m = &p.metrics[n];
             assert_eq!(m["succeeded"], m["flights"], "{} {n}", s.id);
