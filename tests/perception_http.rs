@@ -617,3 +617,59 @@ async fn fly_image_perceives_and_retrieves_as_retrieve_image_does() {
     // Six chat requests: three per command.
     assert_eq!(chat_requests(&server).await.len(), 6);
 }
+
+#[tokio::test]
+async fn an_oversized_reply_is_refused_without_reading_it_whole() {
+    let server = MockServer::start().await;
+    mount_models(&server).await;
+    // 3 MB of an answer: three times the cap, a thousand times a real one.
+    let huge = "x".repeat(3 << 20);
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_string(huge))
+        .mount(&server)
+        .await;
+    let dir = tempfile::tempdir().unwrap();
+    let img = write_image(dir.path(), "a.png", 64, 64, ImageFormat::Png);
+    let err = perceive_async(&options(&server, img)).await.unwrap_err();
+    assert!(
+        matches!(err, PerceptionError::Vlm(VlmError::TooLarge { .. })),
+        "{err}"
+    );
+    assert!(err.to_string().contains("bytes"), "{err}");
+    assert_eq!(err.class(), impedancegpt::error::ErrorClass::External);
+    // Not retried: a faulty server, not a blip (at most one request per
+    // class, the classes asked side by side).
+    assert!(chat_requests(&server).await.len() <= 3);
+}
+
+#[tokio::test]
+async fn one_deadline_bounds_the_whole_perception_step() {
+    let server = MockServer::start().await;
+    mount_models(&server).await;
+    // Accepts the request and sits on it far longer than the deadline.
+    Mock::given(method("POST"))
+        .respond_with(
+            ResponseTemplate::new(200)
+                .set_body_json(completion("There are none.", "stop"))
+                .set_delay(Duration::from_secs(30)),
+        )
+        .mount(&server)
+        .await;
+    let dir = tempfile::tempdir().unwrap();
+    let img = write_image(dir.path(), "a.png", 64, 64, ImageFormat::Png);
+    let mut o = options(&server, img);
+    o.vlm.request_timeout = Duration::from_secs(20);
+    o.vlm.deadline = Duration::from_millis(800);
+    let t = std::time::Instant::now();
+    let err = perceive_async(&o).await.unwrap_err();
+    assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+    assert!(
+        matches!(err, PerceptionError::Vlm(VlmError::Deadline { .. })),
+        "{err}"
+    );
+    assert!(
+        err.to_string().contains("gave up after 0."),
+        "says how long: {err}"
+    );
+    assert_eq!(err.class(), impedancegpt::error::ErrorClass::External);
+}

@@ -30,6 +30,10 @@ pub struct PerceptionFlags {
     /// Retries on connection errors, timeouts, 408, 429 and 5xx.
     #[arg(long, default_value_t = 3, value_name = "N")]
     pub vlm_retries: u32,
+    /// Give up on the whole perception step (every request, retry and wait
+    /// together) after this many seconds.
+    #[arg(long, default_value_t = 180.0, value_name = "S")]
+    pub vlm_deadline_s: f64,
     /// Replace a class's prompt: `human=TEXT`, `stand=TEXT` or `gate=TEXT`
     /// (an empty TEXT skips the class). Repeatable.
     #[arg(long, value_name = "CLASS=TEXT")]
@@ -81,6 +85,15 @@ impl PerceptionFlags {
         vlm.request_timeout = Duration::from_secs_f64(self.vlm_timeout_s);
         vlm.connect_timeout = vlm.connect_timeout.min(vlm.request_timeout);
         vlm.retries = self.vlm_retries;
+        if !(self.vlm_deadline_s.is_finite()
+            && self.vlm_deadline_s > 0.0
+            && self.vlm_deadline_s <= 86_400.0)
+        {
+            return Err(error::input(anyhow::anyhow!(
+                "--vlm-deadline-s must be a positive number of seconds"
+            )));
+        }
+        vlm.deadline = Duration::from_secs_f64(self.vlm_deadline_s);
         o.vlm = vlm;
         for p in &self.prompt {
             let (name, text) = p.split_once('=').unwrap_or((p.as_str(), ""));

@@ -296,9 +296,24 @@ pub async fn perceive_async(opts: &PerceiveOptions) -> Result<Perception, Percep
     camera
         .check_frame(&image.geometry)
         .map_err(|m| PerceptionError::Args(format!("{shown}: {m}")))?;
+    let started = std::time::Instant::now();
+    let asked = tokio::time::timeout(opts.vlm.deadline, ask_all(opts, image.data_url));
+    let (model, answers) = asked.await.map_err(|_| VlmError::Deadline {
+        url: opts.vlm.url.clone(),
+        spent_s: started.elapsed().as_secs_f64(),
+    })??;
+    assemble(&model, image.geometry, &camera, &setup, answers)
+}
+
+/// Every class's question to the server, side by side: the model's name
+/// and the answers.
+async fn ask_all(
+    opts: &PerceiveOptions,
+    data_url: String,
+) -> Result<(String, Vec<ClassAnswer>), PerceptionError> {
     let client = Arc::new(MolmoClient::new(opts.vlm.clone())?);
     let model = Arc::new(client.model().await?);
-    let data_url = Arc::new(image.data_url);
+    let data_url = Arc::new(data_url);
     let mut tasks = tokio::task::JoinSet::new();
     let prompts: Vec<(ObjectClass, String)> = opts
         .prompts
@@ -336,7 +351,7 @@ pub async fn perceive_async(opts: &PerceiveOptions) -> Result<Perception, Percep
             })
         })
         .collect();
-    assemble(&model, image.geometry, &camera, &setup, answers)
+    Ok(((*model).clone(), answers))
 }
 
 /// What perception saw, as the `observed` part of a retrieval (spec/cli.md):

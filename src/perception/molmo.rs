@@ -22,6 +22,15 @@ pub const API_KEY_ENV: &str = "IMPEDANCEGPT_VLM_API_KEY";
 pub const DEFAULT_URL: &str = "http://127.0.0.1:8000/v1";
 /// Longest wait a `Retry-After` header may ask for.
 pub const MAX_RETRY_AFTER: Duration = Duration::from_secs(60);
+/// The whole perception step's default deadline: three classes answered in
+/// parallel take Molmo-7B 5–8 s on a GPU; 3 minutes leaves room for a cold
+/// model and a retry, and is what an operator waits at most before the tool
+/// says what went wrong.
+pub const DEFAULT_DEADLINE: Duration = Duration::from_secs(180);
+/// The most of a reply's body that is read (bytes): Molmo's answers and a
+/// model list are a few kilobytes; a server sending more is faulty, and
+/// reading it whole would cost memory without limit.
+pub const MAX_REPLY_BYTES: usize = 1 << 20;
 
 /// A bearer token. Debug and Display never show it.
 #[derive(Clone, PartialEq, Eq)]
@@ -64,10 +73,14 @@ pub struct VlmConfig {
     pub backoff_max: Duration,
     /// `max_tokens` of each request: room for ~40 points and the sentence.
     pub max_tokens: u32,
+    /// For the whole perception step (model discovery, every class's
+    /// request, retries and backoff together): past it, perception fails.
+    pub deadline: Duration,
 }
 
 impl VlmConfig {
-    /// Defaults: connect 5 s, request 120 s, 3 retries from 0.5 s up to 8 s.
+    /// Defaults: connect 5 s, request 120 s, 3 retries from 0.5 s up to 8 s,
+    /// the whole step 180 s.
     pub fn new(url: impl Into<String>) -> VlmConfig {
         VlmConfig {
             url: url.into(),
@@ -79,6 +92,7 @@ impl VlmConfig {
             backoff_base: Duration::from_millis(500),
             backoff_max: Duration::from_secs(8),
             max_tokens: 600,
+            deadline: DEFAULT_DEADLINE,
         }
     }
 
@@ -137,6 +151,10 @@ pub enum VlmError {
     },
     #[error("VLM server {url} sent a reply that is not a chat completion: {message}; check --vlm-url points at an OpenAI-compatible /v1 endpoint")]
     BadReply { url: String, message: String },
+    #[error("VLM server {url}: perception gave up after {spent_s:.1} s (the deadline, --vlm-deadline-s); check the server is answering")]
+    Deadline { url: String, spent_s: f64 },
+    #[error("VLM server {url} sent a reply over {limit_bytes} bytes (a Molmo answer is a few kilobytes); stopped reading; check --vlm-url points at the model server")]
+    TooLarge { url: String, limit_bytes: usize },
 }
 
 fn attempts_note(attempts: u32) -> String {
@@ -302,7 +320,14 @@ impl MolmoClient {
                 Ok(resp) => {
                     let status = resp.status().as_u16();
                     let retry_after = retry_after(&resp);
-                    match resp.text().await {
+                    match read_bounded(resp, MAX_REPLY_BYTES).await {
+                        Err(Bounded::TooLarge) => {
+                            return Err(VlmError::TooLarge {
+                                url: url.to_string(),
+                                limit_bytes: MAX_REPLY_BYTES,
+                            })
+                        }
+                        Err(Bounded::Http(e)) => (self.transport(url, attempt, e), None),
                         Ok(body) if (200..300).contains(&status) => return Ok(body),
                         Ok(body) => {
                             let err = VlmError::Status {
@@ -324,7 +349,6 @@ impl MolmoClient {
                             }
                             (err, retry_after)
                         }
-                        Err(e) => (self.transport(url, attempt, e), None),
                     }
                 }
                 Err(e) => (self.transport(url, attempt, e), None),
@@ -367,6 +391,28 @@ impl MolmoClient {
 }
 
 /// The `Retry-After` header in seconds (HTTP dates fall back to backoff).
+/// Why a bounded read stopped.
+enum Bounded {
+    TooLarge,
+    Http(reqwest::Error),
+}
+
+/// The body as text, read chunk by chunk and given up on past `limit`
+/// bytes (a declared Content-Length over it is refused before reading).
+async fn read_bounded(mut resp: reqwest::Response, limit: usize) -> Result<String, Bounded> {
+    if resp.content_length().is_some_and(|n| n > limit as u64) {
+        return Err(Bounded::TooLarge);
+    }
+    let mut body: Vec<u8> = Vec::new();
+    while let Some(chunk) = resp.chunk().await.map_err(Bounded::Http)? {
+        if body.len() + chunk.len() > limit {
+            return Err(Bounded::TooLarge);
+        }
+        body.extend_from_slice(&chunk);
+    }
+    Ok(String::from_utf8_lossy(&body).into_owned())
+}
+
 fn retry_after(resp: &reqwest::Response) -> Option<Duration> {
     let v = resp
         .headers()
