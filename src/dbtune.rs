@@ -391,12 +391,14 @@ pub fn tune(scene: &Scene, kind: Option<SceneKind>, search: SearchConfig, seed: 
     let cands: Vec<ImpedanceParams> = points.iter().map(|u| params_at(b, *u)).collect();
     let evals = evaluate_all(scene, kind, &cands, &seeds);
     let mut evaluations = evals.len();
-    let (mut best_u, mut best) = points
-        .iter()
-        .copied()
-        .zip(evals)
-        .reduce(|a, c| if c.1.better_than(&a.1) { c } else { a })
-        .expect("at least the centre was evaluated");
+    // The centre (points[0]) first, then any coarse point that beats it.
+    let (mut best_u, mut best) = (points[0], evals[0].clone());
+    for (u, e) in points.iter().zip(evals) {
+        if e.better_than(&best) {
+            best_u = *u;
+            best = e;
+        }
+    }
     let mut step = 0.25;
     for _ in 0..search.refine_rounds {
         let mut moves: Vec<[f64; 5]> = Vec::new();
