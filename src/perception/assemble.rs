@@ -22,6 +22,11 @@ use crate::scene::{Arena, Gate, Obstacle, Scene, Swarm};
 use nalgebra::Vector2;
 use serde::Serialize;
 
+/// The most points one class's answer may hold: a room this tool flies holds
+/// a few people and stands (and `max_tokens` leaves room for about 40
+/// points); an answer with more is a model gone wrong, not a scene.
+pub const MAX_POINTS_PER_ANSWER: usize = 100;
+
 /// A stand this close to a gate post (m) is taken as the post itself.
 pub const POST_MERGE_M: f64 = 0.15;
 
@@ -61,8 +66,9 @@ pub struct Perception {
     pub warnings: Vec<String>,
 }
 
-/// Build the perception from the answers. Fails only if the setup itself is
-/// invalid (checked earlier by `SceneSetup::validate`).
+/// Build the perception from the answers. Fails if an answer holds more
+/// than [`MAX_POINTS_PER_ANSWER`] points (the server's fault: exit 3), or if
+/// the setup itself is invalid (checked earlier by `SceneSetup::validate`).
 pub fn assemble(
     model: &str,
     geometry: FrameGeometry,
@@ -78,6 +84,13 @@ pub fn assemble(
         |p: [f64; 2]| p[0] >= a.min[0] && p[0] <= a.max[0] && p[1] >= a.min[1] && p[1] <= a.max[1];
     for ans in &answers {
         let parsed = parse_answer(&ans.answer);
+        if parsed.points.len() > MAX_POINTS_PER_ANSWER {
+            return Err(PerceptionError::Vlm(super::VlmError::TooManyPoints {
+                class: ans.class.label().to_string(),
+                points: parsed.points.len(),
+                limit: MAX_POINTS_PER_ANSWER,
+            }));
+        }
         note_answer(ans, &parsed, setup, &mut warnings);
         for p in parsed.points {
             let mut pos = camera.to_arena(&geometry, p);
@@ -326,6 +339,41 @@ mod tests {
             },
             sent_px: [1000, 1000],
         }
+    }
+
+    #[test]
+    fn an_answer_with_too_many_points_is_the_servers_fault() {
+        let many: String = (0..=MAX_POINTS_PER_ANSWER)
+            .map(|i| {
+                format!(
+                    "<point x=\"{:.1}\" y=\"{:.1}\" alt=\"human\">human</point> ",
+                    (i % 10) as f64 * 9.0 + 1.0,
+                    (i / 10) as f64 * 8.0 + 1.0
+                )
+            })
+            .collect();
+        let setup = SceneSetup::new([-0.9, 0.0], [0.9, 0.0]);
+        let camera = CameraMap::spanning(setup.arena.min, setup.arena.max);
+        let answers = vec![ClassAnswer {
+            class: ObjectClass::Human,
+            prompt: "p".into(),
+            answer: many,
+            finish_reason: Some("stop".into()),
+        }];
+        let err = assemble("m", geometry(), &camera, &setup, answers).unwrap_err();
+        assert!(err.to_string().contains("101 points"), "{err}");
+        assert_eq!(err.class(), crate::error::ErrorClass::External);
+        // At the cap it is still a scene.
+        let ok: String = (0..MAX_POINTS_PER_ANSWER.min(30))
+            .map(|i| {
+                format!(
+                    "<point x=\"{:.1}\" y=\"{:.1}\" alt=\"human\">human</point> ",
+                    (i % 10) as f64 * 9.0 + 1.0,
+                    (i / 10) as f64 * 8.0 + 1.0
+                )
+            })
+            .collect();
+        let _ = run(&[(ObjectClass::Human, ok.as_str())]);
     }
 
     fn run(answers: &[(ObjectClass, &str)]) -> Perception {

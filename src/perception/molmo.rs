@@ -153,6 +153,12 @@ pub enum VlmError {
     BadReply { url: String, message: String },
     #[error("VLM server {url}: perception gave up after {spent_s:.1} s (the deadline, --vlm-deadline-s); check the server is answering")]
     Deadline { url: String, spent_s: f64 },
+    #[error("the VLM's answer for {class} holds {points} points (more than {limit}): a model gone wrong, not a scene; check the prompt and --vlm-model")]
+    TooManyPoints {
+        class: String,
+        points: usize,
+        limit: usize,
+    },
     #[error("VLM server {url} sent a reply over {limit_bytes} bytes (a Molmo answer is a few kilobytes); stopped reading; check --vlm-url points at the model server")]
     TooLarge { url: String, limit_bytes: usize },
 }
