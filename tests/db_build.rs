@@ -5,15 +5,10 @@
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_impedancegpt"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+#[path = "support/bin.rs"]
+mod bin;
+use bin::run;
 
 fn build(dir: &Path) -> Value {
     let out = dir.join("scenarios.json");

@@ -5,24 +5,10 @@
 //! someone who saw neither the code nor the first set, and never tuned on.
 
 use serde_json::Value;
-use std::process::{Command, Output};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_impedancegpt"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(o: &Output) -> Value {
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).expect("stdout is one JSON document")
-}
+#[path = "support/bin.rs"]
+mod bin;
+use bin::{json, run};
 
 fn eval(cases: &str) -> Value {
     json(&run(&["db", "eval", "--cases", cases, "--json"]))

@@ -343,37 +343,31 @@ mod tests {
 
     #[test]
     fn an_answer_with_too_many_points_is_the_servers_fault() {
-        let many: String = (0..=MAX_POINTS_PER_ANSWER)
-            .map(|i| {
-                format!(
-                    "<point x=\"{:.1}\" y=\"{:.1}\" alt=\"human\">human</point> ",
-                    (i % 10) as f64 * 9.0 + 1.0,
-                    (i / 10) as f64 * 8.0 + 1.0
-                )
-            })
-            .collect();
+        // `n` distinct human points on a 10-wide grid.
+        let points = |n: usize| -> String {
+            (0..n)
+                .map(|i| {
+                    format!(
+                        "<point x=\"{:.1}\" y=\"{:.1}\" alt=\"human\">human</point> ",
+                        (i % 10) as f64 * 9.0 + 1.0,
+                        (i / 10) as f64 * 8.0 + 1.0
+                    )
+                })
+                .collect()
+        };
         let setup = SceneSetup::new([-0.9, 0.0], [0.9, 0.0]);
         let camera = CameraMap::spanning(setup.arena.min, setup.arena.max);
         let answers = vec![ClassAnswer {
             class: ObjectClass::Human,
             prompt: "p".into(),
-            answer: many,
+            answer: points(MAX_POINTS_PER_ANSWER + 1),
             finish_reason: Some("stop".into()),
         }];
         let err = assemble("m", geometry(), &camera, &setup, answers).unwrap_err();
         assert!(err.to_string().contains("101 points"), "{err}");
         assert_eq!(err.class(), crate::error::ErrorClass::External);
-        // At the cap it is still a scene.
-        let ok: String = (0..MAX_POINTS_PER_ANSWER.min(30))
-            .map(|i| {
-                format!(
-                    "<point x=\"{:.1}\" y=\"{:.1}\" alt=\"human\">human</point> ",
-                    (i % 10) as f64 * 9.0 + 1.0,
-                    (i / 10) as f64 * 8.0 + 1.0
-                )
-            })
-            .collect();
-        let _ = run(&[(ObjectClass::Human, ok.as_str())]);
+        // Under the cap the same grid is still a scene.
+        let _ = run(&[(ObjectClass::Human, points(30).as_str())]);
     }
 
     fn run(answers: &[(ObjectClass, &str)]) -> Perception {
