@@ -75,6 +75,35 @@ fn embedding_only_is_the_papers_nearest_neighbour() {
     assert!(d.windows(2).all(|w| w[0] <= w[1]), "nearest first: {d:?}");
 }
 
+/// Texts the describer did not write (so no zero distance to lean on):
+/// the layout each one states is retrieved exactly, and one that matches no
+/// scenario's counts (three people) still gets soft parameters, with a low
+/// confidence that says so.
+#[test]
+fn hand_written_queries_retrieve_their_layout() {
+    for (text, id) in [
+        (
+            "a couple of people waiting just before the gate, far apart from each other, nothing beyond it",
+            "soft-b2w-a0",
+        ),
+        ("a single tripod past the gate and nothing in front of it", "hard-b0-a1"),
+        ("one man standing in front of the gate and a light stand behind it", "mixed-b1-a1"),
+    ] {
+        let v = json(&run(&["retrieve", "--text", text, "--json"]));
+        assert_eq!(v["scenario"]["id"], id, "{text:?}");
+        assert!(v["distance"].as_f64().unwrap() > 0.1, "{text:?}: not the describer's words");
+    }
+    let v = json(&run(&[
+        "retrieve",
+        "--text",
+        "three people walking around after the gate; none before it",
+        "--json",
+    ]));
+    let id = v["scenario"]["id"].as_str().unwrap();
+    assert!(id.starts_with("soft"), "people, so soft: {id}");
+    assert!(v["confidence"].as_f64().unwrap() < 0.5, "{v}");
+}
+
 #[test]
 fn paraphrases_retrieve_the_right_kind() {
     for (text, kind) in [

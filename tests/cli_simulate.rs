@@ -43,8 +43,11 @@ fn simulate_auto_writes_json_csv_and_plots() {
     ] {
         assert!(v.get(k).is_some(), "missing {k}");
     }
-    let ok = v["reached_goal"] == true && v["collisions"] == 0;
-    assert_eq!(o.status.code(), Some(if ok { 0 } else { 1 }));
+    // The paper's scenario 3 is flown to the goal without a collision.
+    assert_eq!(v["reached_goal"], true, "{}", stderr(&o));
+    assert_eq!(v["collisions"], 0);
+    assert!(v["failure"].is_null());
+    assert_eq!(o.status.code(), Some(0));
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     assert!(csv.lines().count() > 100);
     for f in ["trajectory.svg", "trajectory.png", "speed.svg", "speed.png"] {
@@ -122,7 +125,48 @@ fn simulate_with_a_params_file_and_an_id() {
         dir.path().join("c").to_str().unwrap(),
     ]);
     assert!(stderr(&o).contains("warning"), "{}", stderr(&o));
-    assert!(o.status.code() == Some(0) || o.status.code() == Some(1));
+    // Soft links fly a stand-only scene too, only more slowly.
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+/// A mission that runs but fails is exit 1 with the failure in the JSON
+/// (and still writes its trajectory): a person walks onto the goal and
+/// stays there, so the leader never reaches it and the cruise times out.
+#[test]
+fn a_failed_mission_exits_1_and_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("goal-taken.json");
+    std::fs::write(
+        &scene,
+        r#"{"version": 1, "name": "goal-taken",
+ "arena": {"min": [-2.0, -2.0], "max": [2.0, 2.0], "ceiling": 2.5}, "altitude": 1.0,
+ "start": [-1.5, 0.0], "goal": [1.5, 0.0], "swarm": {"followers": 2},
+ "obstacles": [
+   {"kind": "soft", "label": "human", "pos": [1.5, 1.5], "radius": 0.25,
+    "path": [[0.0, 1.5, 1.5], [3.0, 1.5, 0.0]]}
+ ]}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("f");
+    let o = run(&[
+        "simulate",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--params",
+        "soft-b0-a1-mov",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["reached_goal"], false);
+    assert_eq!(v["collisions"], 0, "it fails safely");
+    let why = v["failure"].as_str().unwrap();
+    assert!(why.contains("did not reach the goal"), "{why}");
+    assert!(v["min_clearance_m"]["soft"].as_f64().unwrap() >= 0.3);
+    assert!(out.join("trajectory.csv").exists());
 }
 
 #[test]
@@ -184,11 +228,12 @@ fn demo_flies_the_four_paper_scenarios() {
             "{name}"
         );
     }
-    let all_ok = missions
-        .iter()
-        .all(|m| m["reached_goal"] == true && m["collisions"] == 0);
-    assert_eq!(v["all_succeeded"], all_ok);
-    assert_eq!(o.status.code(), Some(if all_ok { 0 } else { 1 }));
+    for m in missions {
+        assert_eq!(m["reached_goal"], true, "{}", m["scene"]);
+        assert_eq!(m["collisions"], 0, "{}", m["scene"]);
+    }
+    assert_eq!(v["all_succeeded"], true);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
 
 /// Ground that is not clear is a scene error (exit 2) caught before

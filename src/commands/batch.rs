@@ -1,7 +1,9 @@
 //! `batch FILE`: many simulate/retrieve jobs from a batch file (spec/cli.md),
 //! in parallel, with progress on a terminal; JSON Lines out, one line per job
-//! in job order. A failing job never stops the others; `--shard K/N` runs
-//! every N-th job so several machines can split a sweep.
+//! in job order, each written whole. A failing job never stops the others;
+//! `--shard K/N` runs every N-th job so several machines can split a sweep;
+//! Ctrl-C stops after the last whole line and `--resume` continues from the
+//! output file (see `batch_out`).
 
 use crate::cli::GlobalArgs;
 use crate::commands::common::{load_retriever, Query, Retriever, Seen, DEFAULT_TOP_K};
@@ -17,15 +19,31 @@ use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::Duration;
+
+use super::batch_out;
+
+/// Exit status after Ctrl-C (128 + SIGINT, as shells report it).
+const INTERRUPTED_EXIT: i32 = 130;
+/// How often the writer looks for a Ctrl-C while no job reports (s).
+const INTERRUPT_POLL_S: f64 = 0.1;
 
 #[derive(Debug, clap::Args)]
 pub struct BatchArgs {
     /// The batch file: {"jobs": [{"id": …, "command": "simulate"|"retrieve", …}]}.
     pub file: PathBuf,
-    /// Write the JSON Lines here instead of stdout.
+    /// Write the JSON Lines here instead of stdout (each line whole, so an
+    /// interrupted batch can be resumed).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// Continue an interrupted batch: keep the jobs already in --out (a torn
+    /// last line is dropped), run the rest, append their lines. Refused if
+    /// the batch file or the shard changed since. Without an --out file yet,
+    /// starts from the first job.
+    #[arg(long, requires = "out")]
+    pub resume: bool,
     /// Run only the jobs whose index i (from 0) has i mod N = K − 1.
     #[arg(long, value_name = "K/N", value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
@@ -115,13 +133,28 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_default();
+    let batch_sha256 = hex::encode(<sha2::Sha256 as sha2::Digest>::digest(text.as_bytes()));
     let (k, n) = args.shard.unwrap_or((1, 1));
-    let selected: Vec<(usize, &Value)> = file
+    let mut selected: Vec<(usize, &Value)> = file
         .jobs
         .iter()
         .enumerate()
         .filter(|(i, _)| i % n == k - 1)
         .collect();
+    let total = selected.len();
+    // A resumed job that failed keeps the exit status at 1.
+    let mut all_ok = true;
+    let mut sink: Box<dyn Write> = match &args.out {
+        Some(p) => {
+            let ids: Vec<(usize, String)> =
+                selected.iter().map(|(i, v)| (*i, job_id(v, *i))).collect();
+            let (f, done) = open_out(p, args.resume, &batch_sha256, &ids, global)?;
+            selected.drain(..done.jobs);
+            all_ok = done.all_ok;
+            Box::new(f)
+        }
+        None => Box::new(std::io::stdout().lock()),
+    };
     let needs_model = selected.iter().any(|(_, v)| {
         let cmd = v.get("command").and_then(Value::as_str);
         let params = v.get("params").and_then(Value::as_str).unwrap_or("auto");
@@ -141,7 +174,8 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         .build()
         .map_err(|e| anyhow::anyhow!("cannot start {threads} worker threads: {e}"))?;
     let bar = (std::io::stderr().is_terminal() && !global.quiet).then(|| {
-        let b = indicatif::ProgressBar::new(selected.len() as u64);
+        let b = indicatif::ProgressBar::new(total as u64);
+        b.set_position((total - selected.len()) as u64);
         b.set_style(
             indicatif::ProgressStyle::with_template(
                 "{bar:40} {pos}/{len} jobs, {elapsed} (eta {eta}) {msg}",
@@ -150,58 +184,176 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         );
         b
     });
-    let mut sink: Box<dyn Write> = match &args.out {
-        Some(p) => Box::new(std::io::BufWriter::new(std::fs::File::create(p).map_err(
-            |e| error::input(anyhow::anyhow!("{}: cannot create: {e}", p.display())),
-        )?)),
-        None => Box::new(std::io::stdout().lock()),
-    };
+    let interrupted = watch_ctrl_c();
     let (tx, rx) = mpsc::channel::<(usize, Value)>();
-    let total = selected.len();
-    let mut all_ok = true;
+    let todo = selected.len();
+    let done_before = total - todo;
     std::thread::scope(|s| -> anyhow::Result<()> {
         let retriever = retriever.as_ref();
         let base = &base;
         let selected = &selected;
+        let (sha, stop, vlm) = (&batch_sha256, &interrupted, &args.perception);
         s.spawn(move || {
             pool.install(|| {
                 selected
                     .par_iter()
                     .enumerate()
                     .for_each_with(tx, |tx, (slot, (i, v))| {
+                        if stop.load(Ordering::Relaxed) {
+                            return;
+                        }
                         let id = job_id(v, *i);
-                        let line = match run_job(v, base, retriever, global, &args.perception) {
+                        let mut line = match run_job(v, base, retriever, global, vlm) {
                             Ok(result) => json!({ "id": id, "ok": true, "result": result }),
                             Err(e) => json!({ "id": id, "ok": false, "error": format!("{e:#}") }),
                         };
+                        line["run"] = batch_out::run_record(*i, sha);
                         let _ = tx.send((slot, line));
                     });
             });
         });
-        // Print in job order as results arrive.
+        // Print in job order as results arrive, each line in one write.
         let mut pending = BTreeMap::new();
         let mut next = 0;
-        for (slot, line) in rx {
-            pending.insert(slot, line);
+        while next < todo {
+            if interrupted.load(Ordering::Relaxed) {
+                if let Some(b) = &bar {
+                    b.abandon();
+                }
+                stop_interrupted(&args, done_before + next, total);
+            }
+            match rx.recv_timeout(Duration::from_secs_f64(INTERRUPT_POLL_S)) {
+                Ok((slot, line)) => {
+                    pending.insert(slot, line);
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => continue,
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
             while let Some(line) = pending.remove(&next) {
                 all_ok &= line["ok"] == true;
-                writeln!(sink, "{line}")?;
+                sink.write_all(format!("{line}\n").as_bytes())?;
+                sink.flush()?;
                 next += 1;
                 if let Some(b) = &bar {
                     b.inc(1);
                 }
             }
         }
-        if next != total {
-            anyhow::bail!("only {next} of {total} jobs reported back");
+        if next != todo {
+            anyhow::bail!("only {next} of {todo} jobs reported back");
         }
         Ok(())
     })?;
-    sink.flush()?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
     Ok(if all_ok { 0 } else { 1 })
+}
+
+/// The output file: created afresh, or with `resume` opened to append after
+/// the jobs it already holds (its whole lines kept, a torn last line cut).
+/// Returns what it held.
+fn open_out(
+    path: &Path,
+    resume: bool,
+    batch_sha256: &str,
+    selected: &[(usize, String)],
+    global: &GlobalArgs,
+) -> anyhow::Result<(std::fs::File, batch_out::Finished)> {
+    let shown = path.display();
+    let fresh = batch_out::Finished {
+        jobs: 0,
+        all_ok: true,
+        keep_bytes: 0,
+        torn: false,
+    };
+    let text = match std::fs::read(path) {
+        Ok(bytes) if resume => String::from_utf8_lossy(&bytes).into_owned(),
+        Err(e) if resume && e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(error::input(anyhow::anyhow!("{shown}: cannot read: {e}")));
+        }
+        _ => {
+            if resume && !global.quiet {
+                eprintln!("{shown}: nothing to resume yet; starting from the first job");
+            }
+            let f = std::fs::File::create(path)
+                .map_err(|e| error::input(anyhow::anyhow!("{shown}: cannot create: {e}")))?;
+            return Ok((f, fresh));
+        }
+    };
+    let done = batch_out::finished(&text, batch_sha256, selected).map_err(|why| {
+        error::input(anyhow::anyhow!(
+            "{shown}: cannot resume: {why}; run without --resume (or with another --out) to start afresh"
+        ))
+    })?;
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .and_then(|f| {
+            f.set_len(done.keep_bytes as u64)?;
+            Ok(f)
+        })
+        .map_err(|e| error::input(anyhow::anyhow!("{shown}: cannot write: {e}")))?;
+    let mut f = f;
+    std::io::Seek::seek(&mut f, std::io::SeekFrom::End(0))?;
+    if !global.quiet {
+        eprintln!(
+            "{shown}: {} of {} jobs already done{}; running the rest",
+            done.jobs,
+            selected.len(),
+            if done.torn {
+                " (a torn last line dropped)"
+            } else {
+                ""
+            }
+        );
+    }
+    Ok((f, done))
+}
+
+/// A flag that Ctrl-C raises (the writer stops after the last whole line);
+/// a second Ctrl-C exits at once (every line written so far is whole).
+fn watch_ctrl_c() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let raised = flag.clone();
+    std::thread::spawn(move || {
+        let Ok(rt) = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+        else {
+            return;
+        };
+        rt.block_on(async {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                raised.store(true, Ordering::Relaxed);
+            }
+            if tokio::signal::ctrl_c().await.is_ok() {
+                std::process::exit(INTERRUPTED_EXIT);
+            }
+        });
+    });
+    flag
+}
+
+/// Say how far an interrupted batch got and how to continue it, and exit
+/// (jobs still running are abandoned: their lines were never written).
+fn stop_interrupted(args: &BatchArgs, written: usize, total: usize) -> ! {
+    let file = args.file.display();
+    match &args.out {
+        Some(out) => eprintln!(
+            "interrupted: {written} of {total} jobs written whole to {}; continue with: \
+             impedancegpt batch {file} --out {} --resume{}",
+            out.display(),
+            out.display(),
+            args.shard
+                .map(|(k, n)| format!(" --shard {k}/{n}"))
+                .unwrap_or_default()
+        ),
+        None => eprintln!(
+            "interrupted: {written} of {total} jobs printed; with --out FILE a batch can be resumed"
+        ),
+    }
+    std::process::exit(INTERRUPTED_EXIT)
 }
 
 fn resolve(base: &Path, p: &Path) -> PathBuf {

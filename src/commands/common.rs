@@ -43,15 +43,19 @@ pub const BUILTIN_DB_ORIGIN: &str = "the built-in scenarios.json";
 
 /// The database's text and how to name it: `--db`, else the first
 /// scenarios.json of [`db::default_paths`], else the built-in copy (said on
-/// stderr unless `--quiet`).
+/// stderr once, unless `--quiet`).
 pub fn read_db(global: &GlobalArgs) -> anyhow::Result<(String, String)> {
     let path = match &global.db {
         Some(p) => Some(p.clone()),
         None => db::default_paths().into_iter().find(|p| p.is_file()),
     };
     let Some(path) = path else {
+        // Once per process: a batch reads the database for every job.
+        static SAID: std::sync::Once = std::sync::Once::new();
         if !global.quiet {
-            eprintln!("note: no scenarios.json here or installed; using {BUILTIN_DB_ORIGIN}");
+            SAID.call_once(|| {
+                eprintln!("note: no scenarios.json here or installed; using {BUILTIN_DB_ORIGIN}")
+            });
         }
         return Ok((BUILTIN_DB.to_string(), BUILTIN_DB_ORIGIN.to_string()));
     };

@@ -3,6 +3,7 @@
 //! mission ran but failed). Errors carry their class (see `error`).
 
 pub mod batch;
+pub mod batch_out;
 pub mod common;
 pub mod db;
 pub mod db_eval;
