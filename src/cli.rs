@@ -24,7 +24,7 @@ pub struct Cli {
 }
 
 /// Flags every subcommand accepts.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, Default, clap::Args)]
 pub struct GlobalArgs {
     /// Print one JSON document on stdout (nothing else on stdout).
     #[arg(long, global = true)]

@@ -299,3 +299,48 @@ fn ground_that_is_not_clear_is_refused_before_take_off() {
         assert!(!e.contains("panicked"), "{e}");
     }
 }
+
+/// The same simulate command twice gives the same bytes (the JSON and the
+/// trajectory), and the JSON records how to run it again: the tool, the
+/// command line, the scene's and the database's SHA-256, the parameters,
+/// the seed, the physics and the swarm size.
+#[test]
+fn simulate_is_reproducible_to_the_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let scene = "assets/scenes/scenario-4-dynamic-soft.json";
+    let args = [
+        "simulate",
+        "--scene",
+        scene,
+        "--seed",
+        "7",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ];
+    let a = run(&args);
+    let csv_a = std::fs::read(out.join("trajectory.csv")).unwrap();
+    let b = run(&args);
+    let csv_b = std::fs::read(out.join("trajectory.csv")).unwrap();
+    assert_eq!(a.status.code(), Some(0), "{}", stderr(&a));
+    assert_eq!(a.stdout, b.stdout, "the JSON differs between two runs");
+    assert!(csv_a == csv_b, "the trajectory differs between two runs");
+    let v: Value = serde_json::from_slice(&a.stdout).unwrap();
+    let r = &v["run"];
+    assert!(r["tool"].as_str().unwrap().starts_with("impedancegpt "));
+    assert_eq!(r["command_line"][1], "simulate");
+    assert_eq!(r["command_line"].as_array().unwrap().len(), args.len() + 1);
+    let sha = |p: &str| {
+        use sha2::Digest;
+        hex::encode(sha2::Sha256::digest(std::fs::read(p).unwrap()))
+    };
+    assert_eq!(r["scene"]["sha256"], sha(scene));
+    assert_eq!(r["db"]["sha256"], sha("scenarios.json"));
+    assert_eq!(r["params"], v["retrieval"]["params"]);
+    assert_eq!(r["seed"], 7);
+    assert_eq!(r["physics"], "pyb");
+    let file: Value = serde_json::from_slice(&std::fs::read(scene).unwrap()).unwrap();
+    assert_eq!(r["followers"], file["swarm"]["followers"]);
+}

@@ -14,6 +14,7 @@ mod support;
 
 use crazyflie_lib::Crazyflie;
 use impedancegpt::commands::fly::{fly_connected, FlightEnd, RadioPlan};
+use impedancegpt::commands::run_info::RunInfo;
 use impedancegpt::control::ControlConfig;
 use impedancegpt::fleet::crazyflie::preflight::PreflightOptions;
 use impedancegpt::fleet::crazyflie::radio::RadioError;
@@ -134,6 +135,16 @@ fn plan<'a>(
         no_plots: true,
         out_dir: r.dir.path().join("flight"),
         progress: false,
+        run: RunInfo {
+            tool: impedancegpt::commands::run_info::TOOL,
+            command_line: vec!["fly_fake".into()],
+            scene: None,
+            db: None,
+            params: chosen.params(),
+            seed: 0,
+            physics: None,
+            followers: scene.swarm.followers,
+        },
     }
 }
 

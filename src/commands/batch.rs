@@ -8,6 +8,7 @@
 use crate::cli::GlobalArgs;
 use crate::commands::common::{load_retriever, Query, Retriever, Seen, DEFAULT_TOP_K};
 use crate::commands::describe::PerceptionFlags;
+use crate::commands::run_info::{Input, RunInfo};
 use crate::commands::simulate::{choose_params_with, flight_json, write_outputs, Guardrail};
 use crate::error;
 use crate::flight::{self, FlightConfig};
@@ -410,7 +411,8 @@ fn run_job(
             followers,
             out,
         } => {
-            let mut scene = Scene::load(&resolve(base, &scene))?;
+            let scene_path = scene;
+            let mut scene = Scene::load(&resolve(base, &scene_path))?;
             if let Some(n) = followers {
                 scene.swarm.followers = n;
                 scene
@@ -431,19 +433,24 @@ fn run_job(
                 retriever,
                 Guardrail::SimulationOnly,
             )?;
-            let f = flight::fly(
-                &scene,
-                retrieval.params(),
-                &FlightConfig {
-                    seed,
-                    ..Default::default()
-                },
-            )?;
+            let cfg = FlightConfig {
+                seed,
+                ..Default::default()
+            };
+            let f = flight::fly(&scene, retrieval.params(), &cfg)?;
+            let run = RunInfo::of_flight(
+                global,
+                Input::file(&resolve(base, &scene_path)),
+                &retrieval,
+                seed,
+                Some(cfg.sim.physics),
+                scene.swarm.followers,
+            );
             let dir = out
                 .map(|o| resolve(base, &o))
                 .unwrap_or_else(|| PathBuf::from("out").join("batch").join(&id));
             let outputs = write_outputs(&dir, &scene, &f, true)?;
-            Ok(flight_json(&scene, &retrieval, &f, &outputs))
+            Ok(flight_json(&scene, &retrieval, &f, &outputs, &run))
         }
     }
 }

@@ -25,7 +25,7 @@ pub fn run_record(job_index: usize, batch_sha256: &str) -> Value {
     serde_json::json!({
         "job": job_index,
         "batch_sha256": batch_sha256,
-        "tool": concat!("impedancegpt ", env!("CARGO_PKG_VERSION")),
+        "tool": super::run_info::TOOL,
     })
 }
 

@@ -286,7 +286,9 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             serde_json::json!({ "out": args.out, "scenarios": db.scenarios.len(),
                                 "scenes_dir": args.scenes_dir, "method": method,
                                 "tuned": tuned_ids.len(), "flights": flights,
-                                "quick": args.quick, "seed": args.seed, "wall_s": wall_s })
+                                "quick": args.quick, "seed": args.seed, "wall_s": wall_s,
+                                "run": { "tool": crate::commands::run_info::TOOL,
+                                         "command_line": std::env::args().collect::<Vec<_>>() } })
         );
     } else if !global.quiet {
         eprintln!(

@@ -4,6 +4,7 @@
 
 use crate::cli::GlobalArgs;
 use crate::commands::common::load_retriever;
+use crate::commands::run_info::{Input, RunInfo};
 use crate::commands::simulate::{flight_json, write_outputs};
 use crate::error;
 use crate::flight::{self, FlightConfig};
@@ -55,6 +56,14 @@ pub fn run(args: DemoArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             .map(|p| Scene::load(p).map_err(error::input))
             .collect::<Result<_, _>>()?
     };
+    let inputs: Vec<Option<Input>> = if args.scene.is_empty() {
+        PAPER_SCENES
+            .iter()
+            .map(|(name, text)| Some(Input::text(name, text)))
+            .collect()
+    } else {
+        args.scene.iter().map(|p| Input::file(p)).collect()
+    };
     let retriever = load_retriever(global)?;
     let mut rows: Vec<Row> = Vec::new();
     for scene in &scenes {
@@ -70,17 +79,26 @@ pub fn run(args: DemoArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     if !global.quiet && !global.json {
         eprintln!("flying {} missions in the simulator…", rows.len());
     }
+    let cfg = FlightConfig::default();
     let flights: Vec<_> = rows
         .par_iter()
-        .map(|(scene, r)| flight::fly(scene, r.params(), &FlightConfig::default()))
+        .map(|(scene, r)| flight::fly(scene, r.params(), &cfg))
         .collect::<Result<_, _>>()
         .map_err(error::input)?;
     let mut results = Vec::new();
     let mut all_ok = true;
-    for ((scene, retrieval), f) in rows.iter().zip(&flights) {
+    for (((scene, retrieval), f), input) in rows.iter().zip(&flights).zip(inputs) {
         let outputs = write_outputs(&args.out.join(&scene.name), scene, f, false)?;
         all_ok &= f.succeeded();
-        results.push(flight_json(scene, retrieval, f, &outputs));
+        let run = RunInfo::of_flight(
+            global,
+            input,
+            retrieval,
+            cfg.seed,
+            Some(cfg.sim.physics),
+            scene.swarm.followers,
+        );
+        results.push(flight_json(scene, retrieval, f, &outputs, &run));
     }
     if global.json {
         println!(

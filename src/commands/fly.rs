@@ -14,6 +14,7 @@ use crate::cli::GlobalArgs;
 use crate::commands::common::Seen;
 use crate::commands::describe::{parse_xy, PerceptionFlags};
 use crate::commands::fly_feed;
+use crate::commands::run_info::{Input, RunInfo};
 use crate::commands::simulate::{choose_params_with, flight_json, write_outputs, Guardrail};
 use crate::error;
 use crate::fleet::crazyflie::preflight::{Check, DronePreflight, PreflightOptions};
@@ -427,7 +428,26 @@ async fn fly_sim(
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join("fly-sim").join(&scene.name));
-    let (report, text) = finish(scene, chosen, &f, &m, &reports, &[], mode, &dir, a.no_plots)?;
+    let run = RunInfo::of_flight(
+        global,
+        scene_input(a),
+        chosen,
+        a.seed,
+        Some(sim_cfg.physics),
+        scene.swarm.followers,
+    );
+    let (report, text) = finish(
+        scene,
+        chosen,
+        &f,
+        &m,
+        &reports,
+        &[],
+        mode,
+        &dir,
+        a.no_plots,
+        &run,
+    )?;
     if global.json {
         println!("{report}");
     } else {
@@ -499,6 +519,14 @@ async fn fly_radio(
                 .join(format!("{}-{stamp}", scene.name))
         }),
         progress: !(global.quiet || global.json),
+        run: RunInfo::of_flight(
+            global,
+            scene_input(a),
+            chosen,
+            a.seed,
+            None,
+            scene.swarm.followers,
+        ),
     };
     let interrupts = ctrl_c(global.quiet);
     let end = fly_connected(fleet, &plan, interrupts, feed).await?;
@@ -536,6 +564,8 @@ pub struct RadioPlan<'a> {
     pub out_dir: PathBuf,
     /// Phase changes on stderr.
     pub progress: bool,
+    /// What the report records about this run.
+    pub run: RunInfo,
 }
 
 /// How a flight of connected drones ended.
@@ -674,6 +704,7 @@ pub async fn fly_connected(
         "radio",
         &plan.out_dir,
         plan.no_plots,
+        &plan.run,
     )?;
     Ok(FlightEnd {
         code: if f.succeeded() { 0 } else { 1 },
@@ -758,6 +789,15 @@ fn dry_run_text(
     (report, s)
 }
 
+/// The input the flown scene came from: its file, or the image it was
+/// perceived from.
+fn scene_input(a: &FlyArgs) -> Option<Input> {
+    a.scene
+        .as_deref()
+        .or(a.image.as_deref())
+        .and_then(Input::file)
+}
+
 /// Write the trajectory, the plots and report.json; the report and the
 /// text for a person.
 #[allow(clippy::too_many_arguments)]
@@ -771,9 +811,10 @@ fn finish(
     mode: &str,
     dir: &std::path::Path,
     no_plots: bool,
+    run: &RunInfo,
 ) -> anyhow::Result<(serde_json::Value, String)> {
     let outputs = write_outputs(dir, scene, f, no_plots)?;
-    let mut v = flight_json(scene, chosen, f, &outputs);
+    let mut v = flight_json(scene, chosen, f, &outputs, run);
     let report_path = dir.join("report.json");
     if let Some(map) = v.as_object_mut() {
         map.insert("mode".into(), json!(mode));

@@ -14,6 +14,7 @@ pub mod fly;
 pub mod fly_feed;
 pub mod model;
 pub mod retrieve;
+pub mod run_info;
 pub mod sim;
 pub mod simulate;
 

@@ -5,6 +5,7 @@
 
 use crate::cli::GlobalArgs;
 use crate::commands::common::{load_retriever, read_db, Retriever, Seen};
+use crate::commands::run_info::{Input, RunInfo};
 use crate::error;
 use crate::flight::{self, FlightConfig};
 use crate::params::ImpedanceParams;
@@ -226,6 +227,7 @@ pub fn flight_json(
     retrieval: &RetrievalReport,
     f: &flight::Flight,
     out: &Outputs,
+    run: &RunInfo,
 ) -> Value {
     let mut v = report::metrics_json(&f.metrics);
     if let Some(map) = v.as_object_mut() {
@@ -237,6 +239,7 @@ pub fn flight_json(
             json!({ "trajectory": out.trajectory, "plot": out.plot, "plot_png": out.plot_png,
                     "speed_plot": out.speed_plot, "speed_plot_png": out.speed_plot_png }),
         );
+        map.insert("run".into(), json!(run));
     }
     // Put `scene` and `retrieval` first, as in the spec.
     let mut ordered = serde_json::Map::new();
@@ -268,6 +271,14 @@ pub fn run(args: SimulateArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         PhysicsArg::Pyb => Physics::Pyb,
         PhysicsArg::Dyn => Physics::Dyn,
     };
+    let run = RunInfo::of_flight(
+        global,
+        Input::file(&args.scene),
+        &chosen,
+        args.seed,
+        Some(cfg.sim.physics),
+        scene.swarm.followers,
+    );
     let f = flight::fly(&scene, chosen.params(), &cfg).map_err(error::input)?;
     let dir = args
         .out
@@ -275,7 +286,7 @@ pub fn run(args: SimulateArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
     let outputs = write_outputs(&dir, &scene, &f, args.no_plots)?;
     if global.json {
-        println!("{}", flight_json(&scene, &chosen, &f, &outputs));
+        println!("{}", flight_json(&scene, &chosen, &f, &outputs, &run));
     } else {
         print!("{}", human(&scene, &chosen, &f, &outputs));
     }
@@ -436,7 +447,17 @@ pub(crate) mod tests {
     fn flight_json_carries_the_report() {
         let (scene, f) = short_flight();
         let auto = retrieved(&scene, "hard-b1-a0");
-        let v = flight_json(&scene, &auto, &f, &outputs());
+        let run = RunInfo::of_flight(
+            &GlobalArgs::default(),
+            None,
+            &auto,
+            0,
+            Some(Physics::Pyb),
+            scene.swarm.followers,
+        );
+        let v = flight_json(&scene, &auto, &f, &outputs(), &run);
+        assert_eq!(v["run"]["params"]["mass"], auto.params().mass);
+        assert_eq!(v["run"]["physics"], "pyb");
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
         assert_eq!(&keys[..2], ["scene", "retrieval"]);
         assert_eq!(v["retrieval"], serde_json::to_value(&auto).unwrap());

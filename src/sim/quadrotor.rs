@@ -90,6 +90,16 @@ pub enum Physics {
     Pyb,
 }
 
+impl Physics {
+    /// As the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Physics::Dyn => "dyn",
+            Physics::Pyb => "pyb",
+        }
+    }
+}
+
 /// The observable state of one drone, world frame, SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DroneState {
