@@ -1,4 +1,4 @@
-//! The command line (spec/cli.md): clap definitions of the global flags and the
+//! The command line (docs/README.md): clap definitions of the global flags and the
 //! subcommands. Each subcommand's own flags live beside its code in
 //! `commands/<name>.rs`; this file only lists them. Parsing only: nothing here
 //! reads files or talks to the network.

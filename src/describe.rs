@@ -2,7 +2,7 @@
 //! structured features into the text that is embedded, used both to build the
 //! database (scenarios.json) and to describe perceived or loaded scenes, so a
 //! scene whose features match a scenario retrieves it at distance ~0.
-//! Counting, before/after the gate and spacing follow spec/scene.md. Pure.
+//! Counting, before/after the gate and spacing follow docs/scene.md. Pure.
 
 use crate::params::{ObstacleKind, SceneKind};
 use crate::scene::{v2, Obstacle, Scene};
@@ -16,7 +16,7 @@ pub enum Spacing {
     Wide,
 }
 
-/// The structured features of a scene (spec/scenarios.md `features`).
+/// The structured features of a scene (docs/scenarios.md `features`).
 /// `moving_goal` extends the spec's set so that a moving-goal scenario can be
 /// told apart from a static one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -83,7 +83,7 @@ pub fn features(scene: &Scene) -> Features {
 }
 
 /// What was seen of a scene when it was described: its features and its
-/// obstacles (the `observed` object of spec/cli.md, features flattened). Built
+/// obstacles (the `observed` object of docs/json.md, features flattened). Built
 /// from a scene's ground truth or from what perception saw; the same value
 /// whichever command asks.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -1,4 +1,4 @@
-//! Exit-code classes shared by every command (spec/cli.md): 0 success, 1 the
+//! Exit-code classes shared by every command (docs/exit-codes.md): 0 success, 1 the
 //! mission ran but failed its goal, 2 bad input or usage, 3 an external service
 //! failed after retries. The core returns typed errors; the command layer wraps
 //! them in [`CliError`] once, with context, and `main` maps the class to the

@@ -14,6 +14,7 @@ pub mod describe;
 pub mod error;
 pub mod fleet;
 pub mod flight;
+pub mod fuzzing;
 pub mod geometry;
 pub mod mission;
 pub mod params;

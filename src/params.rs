@@ -1,5 +1,5 @@
 //! Impedance parameters (virtual mass, stiffness, damping, force, separation),
-//! obstacle kinds, and the paper's safe ranges (Table 1, spec/scenarios.md).
+//! obstacle kinds, and the paper's safe ranges (Table 1, docs/scenarios.md).
 //! Owns the guardrail check that every parameter set passes before it is
 //! printed or flown. Pure: no I/O.
 
@@ -55,7 +55,7 @@ impl fmt::Display for SceneKind {
 }
 
 /// The impedance parameters retrieval returns and the controller flies.
-/// Field names are the JSON names of spec/cli.md; units are SI.
+/// Field names are the JSON names of docs/scenarios.md; units are SI.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImpedanceParams {

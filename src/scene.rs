@@ -1,4 +1,4 @@
-//! Scene files (spec/scene.md): the arena, start, goal, gate, swarm size and
+//! Scene files (docs/scene.md): the arena, start, goal, gate, swarm size and
 //! obstacles (with optional linear waypoint paths), parsed once and validated
 //! at the edge with errors that name the field. Inside the program a [`Scene`]
 //! is trusted: every number finite, radii positive, paths well formed. Also
@@ -121,7 +121,7 @@ impl Scene {
         Ok(scene)
     }
 
-    /// Every rule of spec/scene.md; the error is (field, message).
+    /// Every rule of docs/scene.md; the error is (field, message).
     pub fn validate(&self) -> Result<(), (String, String)> {
         let bad = |field: &str, message: String| Err((field.to_string(), message));
         if self.version != 1 {

@@ -110,6 +110,42 @@ fn shards_split_the_jobs_and_out_writes_a_file() {
     }
 }
 
+/// A simulate job whose mission fails is a failed job: its line holds the
+/// result with the failure (`ok` true: the job ran), and the batch exits 1,
+/// as `simulate` would.
+#[test]
+fn a_failed_mission_fails_the_batch() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("goal-taken.json"),
+        r#"{"version": 1, "name": "goal-taken",
+ "arena": {"min": [-2.0, -2.0], "max": [2.0, 2.0], "ceiling": 2.5}, "altitude": 1.0,
+ "start": [-1.5, 0.0], "goal": [1.5, 0.0], "swarm": {"followers": 2},
+ "obstacles": [
+   {"kind": "soft", "label": "human", "pos": [1.5, 1.5], "radius": 0.25,
+    "path": [[0.0, 1.5, 1.5], [3.0, 1.5, 0.0]]}
+ ]}"#,
+    )
+    .unwrap();
+    let b = dir.path().join("b.json");
+    std::fs::write(
+        &b,
+        r#"{"jobs": [{"id": "taken", "command": "simulate", "scene": "goal-taken.json", "params": "soft-b0-a1-mov", "out": "t"}]}"#,
+    )
+    .unwrap();
+    let o = run(&["batch", b.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let l = lines(&o);
+    assert_eq!(l[0]["ok"], true);
+    assert_eq!(l[0]["result"]["reached_goal"], false);
+    assert!(l[0]["result"]["failure"].is_string(), "{}", l[0]);
+}
+
 #[test]
 fn a_malformed_batch_file_exits_2() {
     let dir = tempfile::tempdir().unwrap();

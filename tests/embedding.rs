@@ -51,6 +51,7 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 fn matches_sentence_transformers_reference() {
     let reference = reference();
     assert_eq!(reference.sentences.len(), 8);
+    let mut worst = 0.0f32;
     for s in &reference.sentences {
         let e = embedder().embed(&s.text).unwrap();
         assert_eq!(e.tokens, s.n_tokens, "sentence {} token count", s.index);
@@ -69,7 +70,13 @@ fn matches_sentence_transformers_reference() {
             "sentence {}: max |diff| {diff:e}",
             s.index
         );
+        worst = worst.max(diff);
     }
+    // The README's figure (run with --nocapture).
+    eprintln!(
+        "{} reference sentences match sentence-transformers to {worst:.1e} (tolerance {TOLERANCE:e})",
+        reference.sentences.len()
+    );
 }
 
 #[test]

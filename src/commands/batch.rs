@@ -1,6 +1,8 @@
-//! `batch FILE`: many simulate/retrieve jobs from a batch file (spec/cli.md),
+//! `batch FILE`: many simulate/retrieve jobs from a batch file (docs/batch.md),
 //! in parallel, with progress on a terminal; JSON Lines out, one line per job
-//! in job order, each written whole. A failing job never stops the others;
+//! in job order, each written whole. A failing job (an error, or a simulate
+//! job whose mission failed) never stops the others, and makes the exit
+//! status 1;
 //! `--shard K/N` runs every N-th job so several machines can split a sweep;
 //! Ctrl-C stops after the last whole line and `--resume` continues from the
 //! output file (see `batch_out`).
@@ -76,6 +78,22 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 #[serde(deny_unknown_fields)]
 struct BatchFile {
     jobs: Vec<Value>,
+}
+
+/// Read a batch file's text: the file as a whole, then each job on its own
+/// (a bad job is that job's error when it runs, not the batch's). Used by
+/// the fuzz targets; `run` reads the same way.
+pub fn parse_batch(text: &str) -> Result<Vec<Result<(), String>>, serde_json::Error> {
+    let file: BatchFile = serde_json::from_str(text)?;
+    Ok(file
+        .jobs
+        .into_iter()
+        .map(|v| {
+            serde_json::from_value::<Job>(v)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        })
+        .collect())
 }
 
 /// One job, parsed.
@@ -231,7 +249,7 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
             while let Some(line) = pending.remove(&next) {
-                all_ok &= line["ok"] == true;
+                all_ok &= batch_out::succeeded(&line);
                 sink.write_all(format!("{line}\n").as_bytes())?;
                 sink.flush()?;
                 next += 1;

@@ -20,6 +20,13 @@ pub struct Finished {
     pub torn: bool,
 }
 
+/// Whether a job succeeded: it ran (`ok`) and, for a simulate job, its
+/// mission did not fail (`result.failure` is null), as `simulate`'s own exit
+/// status says. The batch exits 1 unless every job succeeded.
+pub fn succeeded(line: &Value) -> bool {
+    line["ok"] == true && line["result"]["failure"].is_null()
+}
+
 /// The `run` object every output line carries.
 pub fn run_record(job_index: usize, batch_sha256: &str) -> Value {
     serde_json::json!({
@@ -88,7 +95,7 @@ pub fn finished(
                 run["job"], v["id"]
             ));
         }
-        done.all_ok &= v["ok"] == true;
+        done.all_ok &= succeeded(&v);
         done.jobs += 1;
         at += end + 1;
         done.keep_bytes = at;
@@ -134,6 +141,19 @@ mod tests {
             (f.jobs, f.all_ok, f.keep_bytes, f.torn),
             (0, true, 0, false)
         );
+    }
+
+    #[test]
+    fn a_failed_mission_is_a_failed_job() {
+        let mut v = serde_json::json!({"id": "a", "ok": true, "result": {"failure": null}});
+        assert!(succeeded(&v));
+        v["result"]["failure"] = "the goal was not reached".into();
+        assert!(!succeeded(&v));
+        assert!(!succeeded(
+            &serde_json::json!({"id": "a", "ok": false, "error": "x"})
+        ));
+        let retrieved = serde_json::json!({"id": "q", "ok": true, "result": {"scenario": {}}});
+        assert!(succeeded(&retrieved));
     }
 
     #[test]

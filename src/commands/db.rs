@@ -285,7 +285,8 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             "{}",
             serde_json::json!({ "out": args.out, "scenarios": db.scenarios.len(),
                                 "scenes_dir": args.scenes_dir, "method": method,
-                                "tuned": tuned_ids.len(), "flights": flights,
+                                "tuned": if matches!(args.method, Method::Simulate) { tuned_ids.len() } else { 0 },
+                                "flights": flights,
                                 "quick": args.quick, "seed": args.seed, "wall_s": wall_s,
                                 "run": { "tool": crate::commands::run_info::TOOL,
                                          "command_line": std::env::args().collect::<Vec<_>>() } })

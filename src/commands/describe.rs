@@ -38,7 +38,7 @@ pub struct PerceptionFlags {
     /// (an empty TEXT skips the class). Repeatable.
     #[arg(long, value_name = "CLASS=TEXT")]
     pub prompt: Vec<String>,
-    /// Image-to-arena calibration (examples/camera-ceiling.json) [default: the
+    /// Image-to-arena calibration (docs/camera.md, examples/camera-ceiling.json) [default: the
     /// image spans the arena, its top-left corner at (min x, max y)].
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
@@ -151,7 +151,7 @@ pub struct DescribeArgs {
     /// The leader's goal, in arena metres.
     #[arg(long, value_name = "X,Y", value_parser = parse_xy, allow_hyphen_values = true)]
     pub goal: [f64; 2],
-    /// Write what was seen as a scene file (spec/scene.md).
+    /// Write what was seen as a scene file (docs/scene.md).
     #[arg(long, value_name = "FILE")]
     pub write_scene: Option<PathBuf>,
     #[command(flatten)]

@@ -6,7 +6,7 @@
 //! `simulate` get them. Glue only: connecting is `fleet::crazyflie`, the
 //! loop is `mission::realtime`; this file parses flags, wires Ctrl-C,
 //! prints progress and writes the trajectory and report of every flight,
-//! aborted or not. Exit codes per spec/cli.md: 0 done and landed, 1 aborted
+//! aborted or not. Exit codes per docs/exit-codes.md: 0 done and landed, 1 aborted
 //! and landed or goal not reached, 2 bad input, 3 radio, connection or
 //! pre-flight failure.
 
@@ -53,7 +53,7 @@ pub const MAX_RATE_HZ: f64 = 100.0;
     written for every flight, aborted or not."
 )]
 pub struct FlyArgs {
-    /// The scene file (spec/scene.md) when the obstacles' positions are known.
+    /// The scene file (docs/scene.md) when the obstacles' positions are known.
     #[arg(long, value_name = "S.json")]
     pub scene: Option<PathBuf>,
     /// A top-down image of the arena: perception builds the scene (as

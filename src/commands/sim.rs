@@ -1,4 +1,4 @@
-//! `sim validate REF.json` and `sim bench` (spec/sim-reference.md): read and
+//! `sim validate REF.json` and `sim bench` (docs/sim-reference.md): read and
 //! check a reference trace, run the simulator's checks against it, and time
 //! the peer benchmark's manoeuvre; print text or one JSON document. Exit 0
 //! pass, 1 a validation that ran and failed, 2 a bad trace or bad flags.

@@ -1,6 +1,6 @@
 //! `simulate`: fly one scene in the simulator with retrieved (`auto`), given
 //! (a JSON file) or named (a scenario id) parameters; write the trajectory
-//! CSV and the plots; print the metrics (the JSON of spec/cli.md). Exit 1 when
+//! CSV and the plots; print the metrics (the JSON of docs/json.md). Exit 1 when
 //! the goal is not reached or anything collided.
 
 use crate::cli::GlobalArgs;
@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
-    /// The scene file to fly (spec/scene.md).
+    /// The scene file to fly (docs/scene.md).
     #[arg(long, value_name = "S.json")]
     pub scene: PathBuf,
     /// Impedance parameters: `auto` (describe the scene and retrieve), a JSON
@@ -221,7 +221,7 @@ pub fn write_outputs(
     })
 }
 
-/// The simulate JSON of spec/cli.md.
+/// The simulate JSON of docs/json.md.
 pub fn flight_json(
     scene: &Scene,
     retrieval: &RetrievalReport,

@@ -1,6 +1,6 @@
 //! The crate's one contact rule, used by the simulator (every physics step,
 //! `fleet::SimFleet`) and by the flight report (every recorded tick,
-//! `report::metrics`), so both count the same collisions (spec/cli.md):
+//! `report::metrics`), so both count the same collisions (docs/json.md):
 //!
 //! - A drone is its centre point. Obstacles and gate posts are vertical
 //!   cylinders: a drone's *clearance* is the horizontal distance from its
@@ -23,7 +23,7 @@ use nalgebra::Vector2;
 use std::collections::HashSet;
 
 /// Two drones whose centres are closer than this (m) have collided
-/// (spec/cli.md). A Crazyflie 2.x is 92 mm from motor to motor, so two
+/// (docs/json.md). A Crazyflie 2.x is 92 mm from motor to motor, so two
 /// centres this close mean overlapping frames or propellers.
 pub const DRONE_CONTACT_M: f64 = 0.1;
 

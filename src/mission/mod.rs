@@ -191,12 +191,20 @@ pub enum Action<'a> {
 
 #[derive(Debug, thiserror::Error)]
 pub enum MissionError {
+    /// The controller's reason is in the message, not chained as a source
+    /// (an error chain printed with `{:#}` would say it twice).
     #[error("cannot set up the controller: {0}")]
-    Control(#[from] crate::control::ControlError),
+    Control(crate::control::ControlError),
     #[error("the control rate must be a positive number of Hz, found {0}")]
     Rate(f64),
     #[error("the fleet's onboard-integral model is invalid: {0:?}")]
     Onboard(OnboardIntegral),
+}
+
+impl From<crate::control::ControlError> for MissionError {
+    fn from(e: crate::control::ControlError) -> Self {
+        MissionError::Control(e)
+    }
 }
 
 /// The mission state machine. Drone 0 is the leader.

@@ -354,7 +354,7 @@ async fn ask_all(
     Ok(((*model).clone(), answers))
 }
 
-/// What perception saw, as the `observed` part of a retrieval (spec/cli.md):
+/// What perception saw, as the `observed` part of a retrieval (docs/json.md):
 /// its features and obstacles.
 pub fn observed(p: &Perception) -> crate::describe::Observed {
     crate::describe::Observed::new(p.features, &p.obstacles)

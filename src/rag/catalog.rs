@@ -1,4 +1,4 @@
-//! The coverage grid of the retrieval database (spec/scenarios.md): the 40
+//! The coverage grid of the retrieval database (docs/scenarios.md): the 40
 //! designed scenarios — 15 static layouts × {hard, soft} plus 10 dynamic ones —
 //! each as a concrete scene whose measured features are the scenario's
 //! features, so descriptions come from `describe` exactly as for perceived

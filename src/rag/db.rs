@@ -1,4 +1,4 @@
-//! scenarios.json, the retrieval database (spec/scenarios.md): its types, and
+//! scenarios.json, the retrieval database (docs/scenarios.md): its types, and
 //! validation on load — version, unique well-formed ids, finite numbers,
 //! parameters inside the safe range of each scenario's kind, embedding cache
 //! of the right size. The check of the cache against the model's output lives

@@ -1,6 +1,6 @@
 //! Turning a loaded database into a search index: use its embedding cache
 //! when that cache is known to match the model, compute what is missing, and
-//! reject a stale cache (spec/scenarios.md: a cached embedding must match the
+//! reject a stale cache (docs/scenarios.md: a cached embedding must match the
 //! embedder's output for its description to 1e-4). Re-embedding 40
 //! descriptions on every start would cost more than the whole query, so a
 //! database file that passed the full check once is recorded by content hash

@@ -2,7 +2,7 @@
 //! (the text that was embedded, what was seen, the nearest scenario, its
 //! distance and parameters, the top matches) or given (a parameter file, a
 //! scenario id of the database). Commands read its fields; its `Serialize` is
-//! the `retrieval` JSON of spec/cli.md, key for key and in the spec's order,
+//! the `retrieval` JSON of docs/json.md, key for key and in the spec's order,
 //! and JSON is made from it only where it is printed or written. Built from a
 //! [`Retrieval`] and the database; no I/O, no embedding (that is the
 //! command layer's `Retriever`).
@@ -277,7 +277,7 @@ mod tests {
         "moving_goal",
     ];
 
-    /// `auto`: spec/cli.md's example, key for key and in order
+    /// `auto`: docs/json.md's example, key for key and in order
     /// (`moving_goal` is the one feature the database adds to the spec's).
     #[test]
     fn retrieved_serialises_as_the_spec_example() {

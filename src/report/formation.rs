@@ -1,5 +1,5 @@
 //! How well the followers held their formation, from the slots the mission
-//! recorded (spec/cli.md `formation`, `settle_time_s`). Rules, in one place:
+//! recorded (docs/json.md `formation`, `settle_time_s`). Rules, in one place:
 //! - Only the cruise counts (after the take-off, before the landing:
 //!   [`Trajectory::cruise_s`]), and only follower samples with a slot.
 //! - A follower's error is the horizontal distance from its slot; RMS and

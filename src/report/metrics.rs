@@ -1,4 +1,4 @@
-//! Flight metrics from a trajectory log and its scene (spec/cli.md, the
+//! Flight metrics from a trajectory log and its scene (docs/json.md, the
 //! `simulate` JSON). Pure: no I/O, no filtering of the recorded data.
 //!
 //! Rules, in one place:
@@ -114,7 +114,7 @@ pub fn metrics(scene: &Scene, traj: &Trajectory, goal_reached_at_s: Option<f64>)
     }
 }
 
-/// The metric fields of the `simulate` JSON (spec/cli.md); the caller adds
+/// The metric fields of the `simulate` JSON (docs/json.md); the caller adds
 /// `scene`, `retrieval` and `outputs`.
 pub fn metrics_json(m: &Metrics) -> serde_json::Value {
     serde_json::json!({
@@ -134,7 +134,7 @@ pub fn metrics_json(m: &Metrics) -> serde_json::Value {
 }
 
 /// Time of the first leader sample within `tolerance_m` (horizontally) of
-/// the goal at that time, if any (spec/scene.md: the mission ends when the
+/// the goal at that time, if any (docs/scene.md: the mission ends when the
 /// leader is within 0.1 m of the goal).
 pub fn goal_arrival_s(scene: &Scene, traj: &Trajectory, tolerance_m: f64) -> Option<f64> {
     let leader = traj.roles.iter().position(|r| *r == Role::Leader)?;

@@ -1,7 +1,7 @@
 //! The mission report: what a flight leaves behind for people and scripts.
 //!
 //! Owns the trajectory log (one [`Sample`] per drone per control tick, written
-//! as CSV), the flight metrics of spec/cli.md (computed from the log and the
+//! as CSV), the flight metrics of docs/json.md (computed from the log and the
 //! scene, and turned into the `simulate` JSON fields), and the two plots
 //! (top-down paths over the arena, speed over time), each as SVG and PNG.
 //! It must not fly, simulate or decide anything: it only reads what the

@@ -1,4 +1,4 @@
-//! `sim bench`: the peer benchmark's manoeuvre (spec/sim-reference.md). N
+//! `sim bench`: the peer benchmark's manoeuvre (docs/sim-reference.md). N
 //! drones start at rest on a square grid 0.5 m apart at z = 0.1 m; each
 //! follows its start + (1, 0, 1) m along a straight ramp over the first 4 s
 //! (the ramp's velocity given as feed-forward, as in the reference traces),

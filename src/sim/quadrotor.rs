@@ -1,5 +1,5 @@
 //! The Crazyflie 2.x (cf2x) rigid-body model in both of gym-pybullet-drones'
-//! physics modes, written out in spec/sim-reference.md: `dyn` (the peer's
+//! physics modes, written out in docs/sim-reference.md: `dyn` (the peer's
 //! explicit model) and `pyb` (what Bullet does for the URDF body: thrust along
 //! the previous sub-step's body axes, the propellers' moment arms, default
 //! damping, world-frame quaternion update). Owns the model constants, the
@@ -313,7 +313,7 @@ impl Quadrotor {
     }
 
     /// A drone observed in `state` at the end of a sub-step of `dt_s`: the
-    /// hidden state is rebuilt as spec/sim-reference.md says (pyb: q_prev =
+    /// hidden state is rebuilt as docs/sim-reference.md says (pyb: q_prev =
     /// dq(ω, dt)⁻¹ ⊗ q; dyn: ω_b = Rᵀ·ω).
     pub fn from_observation(params: Cf2x, physics: Physics, state: DroneState, dt_s: f64) -> Self {
         let mut model = Quadrotor::new(params, physics, state);

@@ -1,4 +1,4 @@
-//! Reference traces (spec/sim-reference.md, format
+//! Reference traces (docs/sim-reference.md, format
 //! `impedancegpt-sim-reference/1`): parsed once and checked at the edge, with
 //! an error that names the field (`steps[12].quat[3]`). Inside, a [`Trace`]
 //! is trusted: every number finite, rates consistent, quaternions unit.

@@ -1,5 +1,5 @@
 //! `sim validate`'s three checks of the model and controller against a
-//! reference trace (spec/sim-reference.md): one-step transitions with the
+//! reference trace (docs/sim-reference.md): one-step transitions with the
 //! hidden state rebuilt (teacher forcing), the controller replayed over the
 //! recorded history, and the free-running closed loop compared statistically.
 //! Pure: a parsed [`Trace`] in, a [`ValidationReport`] out.

@@ -1,0 +1,7 @@
+//! AFL++ target: `impedancegpt::fuzzing::camera` on every input.
+
+fn main() {
+    afl::fuzz!(|data: &[u8]| {
+        impedancegpt::fuzzing::camera(data);
+    });
+}
