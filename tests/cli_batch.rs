@@ -58,6 +58,8 @@ fn jobs_run_in_order_and_a_failure_stops_nothing() {
     assert_eq!(l[0]["result"]["collisions"], 0);
     assert_eq!(l[0]["run"]["job"], 0);
     assert_eq!(l[3]["run"]["job"], 3);
+    assert_eq!(l[1]["run"]["command_line"][1], "batch");
+    assert_eq!(l[1]["run"]["db"]["sha256"].as_str().map(str::len), Some(64));
     assert!(
         dir.path().join("s1/trajectory.csv").exists(),
         "relative out is relative to the batch file"

@@ -204,6 +204,7 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         b
     });
     let interrupted = watch_ctrl_c();
+    let record = batch_record(global);
     let (tx, rx) = mpsc::channel::<(usize, Value)>();
     let todo = selected.len();
     let done_before = total - todo;
@@ -212,6 +213,7 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         let base = &base;
         let selected = &selected;
         let (sha, stop, vlm) = (&batch_sha256, &interrupted, &args.perception);
+        let record = &record;
         s.spawn(move || {
             pool.install(|| {
                 selected
@@ -226,7 +228,7 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
                             Ok(result) => json!({ "id": id, "ok": true, "result": result }),
                             Err(e) => json!({ "id": id, "ok": false, "error": format!("{e:#}") }),
                         };
-                        line["run"] = batch_out::run_record(*i, sha);
+                        line["run"] = batch_out::run_record(*i, sha, record);
                         let _ = tx.send((slot, line));
                     });
             });
@@ -328,6 +330,18 @@ fn open_out(
         );
     }
     Ok((f, done))
+}
+
+/// What every line of this batch records besides its job: the command line
+/// and the database the retrieve and `auto` jobs read (its path and hash).
+fn batch_record(global: &GlobalArgs) -> Value {
+    let db = crate::commands::common::read_db(global)
+        .ok()
+        .map(|(text, origin)| Input {
+            path: origin,
+            sha256: crate::commands::run_info::sha256_hex(text.as_bytes()),
+        });
+    json!({ "command_line": std::env::args().collect::<Vec<_>>(), "db": db })
 }
 
 /// A flag that Ctrl-C raises (the writer stops after the last whole line);

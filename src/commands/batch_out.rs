@@ -27,13 +27,19 @@ pub fn succeeded(line: &Value) -> bool {
     line["ok"] == true && line["result"]["failure"].is_null()
 }
 
-/// The `run` object every output line carries.
-pub fn run_record(job_index: usize, batch_sha256: &str) -> Value {
-    serde_json::json!({
+/// The `run` object every output line carries: the job's index, the batch
+/// file's hash, and the batch's own record (the tool, the command line, the
+/// database's hash) given as `batch`.
+pub fn run_record(job_index: usize, batch_sha256: &str, batch: &Value) -> Value {
+    let mut v = serde_json::json!({
         "job": job_index,
         "batch_sha256": batch_sha256,
         "tool": super::run_info::TOOL,
-    })
+    });
+    if let (Some(out), Some(more)) = (v.as_object_mut(), batch.as_object()) {
+        out.extend(more.clone());
+    }
+    v
 }
 
 /// Read an output file's text back against the jobs this run selected
@@ -109,7 +115,7 @@ mod tests {
 
     fn line(index: usize, id: &str, ok: bool, sha: &str) -> String {
         let mut v = serde_json::json!({"id": id, "ok": ok, "result": {"x": [1, 2, 3]}});
-        v["run"] = run_record(index, sha);
+        v["run"] = run_record(index, sha, &serde_json::json!({}));
         format!("{v}\n")
     }
 

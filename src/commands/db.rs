@@ -274,7 +274,8 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
     };
     db.validate()
         .map_err(|(f, m)| anyhow::anyhow!("built an invalid database: {f}: {m}"))?;
-    write_file(&args.out, &(serde_json::to_string_pretty(&db)? + "\n"))?;
+    let db_text = serde_json::to_string_pretty(&db)? + "\n";
+    write_file(&args.out, &db_text)?;
     let method = match args.method {
         Method::Simulate => "simulate",
         Method::Provisional => "provisional",
@@ -288,6 +289,7 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
                                 "tuned": if matches!(args.method, Method::Simulate) { tuned_ids.len() } else { 0 },
                                 "flights": flights,
                                 "quick": args.quick, "seed": args.seed, "wall_s": wall_s,
+                                "out_sha256": crate::commands::run_info::sha256_hex(db_text.as_bytes()),
                                 "run": { "tool": crate::commands::run_info::TOOL,
                                          "command_line": std::env::args().collect::<Vec<_>>() } })
         );
