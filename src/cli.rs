@@ -14,7 +14,9 @@ use std::path::PathBuf;
              obstacle to what the obstacle is (ImpedanceGPT: VLM + RAG + impedance control).",
     long_about = None,
     after_help = "Exit codes: 0 success; 1 the mission ran but failed its goal; 2 bad input or \
-                  usage; 3 an external service (VLM server, radio) failed after retries."
+                  usage; 3 an external service (VLM server, radio) failed after retries; 130 \
+                  a batch interrupted by Ctrl-C. File formats, every JSON printed and the exit \
+                  codes in full: docs/ in the repository (docs/README.md)."
 )]
 pub struct Cli {
     #[command(flatten)]

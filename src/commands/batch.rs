@@ -35,7 +35,8 @@ const INTERRUPT_POLL_S: f64 = 0.1;
 
 #[derive(Debug, clap::Args)]
 pub struct BatchArgs {
-    /// The batch file: {"jobs": [{"id": …, "command": "simulate"|"retrieve", …}]}.
+    /// The batch file: {"jobs": [{"id": …, "command": "simulate"|"retrieve", …}]}
+    /// (docs/batch.md).
     pub file: PathBuf,
     /// Write the JSON Lines here instead of stdout (each line whole, so an
     /// interrupted batch can be resumed).
