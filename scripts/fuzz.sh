@@ -48,6 +48,7 @@ for t in "${targets[@]}"; do
     crashes="$(stat saved_crashes "$s")"
     hangs="$(stat saved_hangs "$s")"
     paths="$(stat corpus_count "$s")"
+    mkdir -p "regressions/$t"
     for kind in crashes hangs; do
         for f in "out/$t/default/$kind"/id:*; do
             [ -e "$f" ] || continue
