@@ -118,21 +118,13 @@ fn shards_split_the_jobs_and_out_writes_a_file() {
 #[test]
 fn a_failed_mission_fails_the_batch() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("goal-taken.json"),
-        r#"{"version": 1, "name": "goal-taken",
- "arena": {"min": [-2.0, -2.0], "max": [2.0, 2.0], "ceiling": 2.5}, "altitude": 1.0,
- "start": [-1.5, 0.0], "goal": [1.5, 0.0], "swarm": {"followers": 2},
- "obstacles": [
-   {"kind": "soft", "label": "human", "pos": [1.5, 1.5], "radius": 0.25,
-    "path": [[0.0, 1.5, 1.5], [3.0, 1.5, 0.0]]}
- ]}"#,
-    )
-    .unwrap();
     let b = dir.path().join("b.json");
     std::fs::write(
         &b,
-        r#"{"jobs": [{"id": "taken", "command": "simulate", "scene": "goal-taken.json", "params": "soft-b0-a1-mov", "out": "t"}]}"#,
+        format!(
+            r#"{{"jobs": [{{"id": "taken", "command": "simulate", "scene": "{}/tests/fixtures/goal-taken.json", "params": "soft-b0-a1-mov", "out": "t"}}]}}"#,
+            env!("CARGO_MANIFEST_DIR")
+        ),
     )
     .unwrap();
     let o = run(&["batch", b.to_str().unwrap()]);

@@ -135,18 +135,9 @@ fn simulate_with_a_params_file_and_an_id() {
 #[test]
 fn a_failed_mission_exits_1_and_says_why() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = dir.path().join("goal-taken.json");
-    std::fs::write(
-        &scene,
-        r#"{"version": 1, "name": "goal-taken",
- "arena": {"min": [-2.0, -2.0], "max": [2.0, 2.0], "ceiling": 2.5}, "altitude": 1.0,
- "start": [-1.5, 0.0], "goal": [1.5, 0.0], "swarm": {"followers": 2},
- "obstacles": [
-   {"kind": "soft", "label": "human", "pos": [1.5, 1.5], "radius": 0.25,
-    "path": [[0.0, 1.5, 1.5], [3.0, 1.5, 0.0]]}
- ]}"#,
-    )
-    .unwrap();
+    // A person walks onto the goal at 3 s and stays (shared with cli_batch).
+    let scene =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/goal-taken.json");
     let out = dir.path().join("f");
     let o = run(&[
         "simulate",
