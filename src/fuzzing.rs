@@ -84,12 +84,7 @@ pub fn camera(data: &[u8]) {
     };
     let g = FrameGeometry {
         original_px: [1920, 1080],
-        crop: Crop {
-            x_px: 0,
-            y_px: 0,
-            width_px: 1920,
-            height_px: 1080,
-        },
+        crop: Crop::whole(1920, 1080),
         sent_px: [1008, 567],
     };
     let _ = map.check_frame(&g);

@@ -205,7 +205,8 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         b
     });
     let interrupted = watch_ctrl_c();
-    let record = batch_record(global);
+    let db = Input::db(global);
+    let record = batch_record(db.as_ref());
     let (tx, rx) = mpsc::channel::<(usize, Value)>();
     let todo = selected.len();
     let done_before = total - todo;
@@ -214,7 +215,7 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         let base = &base;
         let selected = &selected;
         let (sha, stop, vlm) = (&batch_sha256, &interrupted, &args.perception);
-        let record = &record;
+        let (record, db) = (&record, db.as_ref());
         s.spawn(move || {
             pool.install(|| {
                 selected
@@ -225,7 +226,7 @@ pub fn run(args: BatchArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
                             return;
                         }
                         let id = job_id(v, *i);
-                        let mut line = match run_job(v, base, retriever, global, vlm) {
+                        let mut line = match run_job(v, base, retriever, db, global, vlm) {
                             Ok(result) => json!({ "id": id, "ok": true, "result": result }),
                             Err(e) => json!({ "id": id, "ok": false, "error": format!("{e:#}") }),
                         };
@@ -283,12 +284,6 @@ fn open_out(
     global: &GlobalArgs,
 ) -> anyhow::Result<(std::fs::File, batch_out::Finished)> {
     let shown = path.display();
-    let fresh = batch_out::Finished {
-        jobs: 0,
-        all_ok: true,
-        keep_bytes: 0,
-        torn: false,
-    };
     let text = match std::fs::read(path) {
         Ok(bytes) if resume => String::from_utf8_lossy(&bytes).into_owned(),
         Err(e) if resume && e.kind() != std::io::ErrorKind::NotFound => {
@@ -300,7 +295,7 @@ fn open_out(
             }
             let f = std::fs::File::create(path)
                 .map_err(|e| error::input(anyhow::anyhow!("{shown}: cannot create: {e}")))?;
-            return Ok((f, fresh));
+            return Ok((f, batch_out::Finished::nothing()));
         }
     };
     let done = batch_out::finished(&text, batch_sha256, selected).map_err(|why| {
@@ -335,13 +330,7 @@ fn open_out(
 
 /// What every line of this batch records besides its job: the command line
 /// and the database the retrieve and `auto` jobs read (its path and hash).
-fn batch_record(global: &GlobalArgs) -> Value {
-    let db = crate::commands::common::read_db(global)
-        .ok()
-        .map(|(text, origin)| Input {
-            path: origin,
-            sha256: crate::commands::run_info::sha256_hex(text.as_bytes()),
-        });
+fn batch_record(db: Option<&Input>) -> Value {
     json!({ "command_line": std::env::args().collect::<Vec<_>>(), "db": db })
 }
 
@@ -402,6 +391,7 @@ fn run_job(
     v: &Value,
     base: &Path,
     retriever: Option<&Retriever>,
+    db: Option<&Input>,
     global: &GlobalArgs,
     vlm: &PerceptionFlags,
 ) -> anyhow::Result<Value> {
@@ -472,7 +462,7 @@ fn run_job(
             };
             let f = flight::fly(&scene, retrieval.params(), &cfg)?;
             let run = RunInfo::of_flight(
-                global,
+                db,
                 Input::file(&resolve(base, &scene_path)),
                 &retrieval,
                 seed,

@@ -20,6 +20,18 @@ pub struct Finished {
     pub torn: bool,
 }
 
+impl Finished {
+    /// Nothing done yet: a fresh output.
+    pub fn nothing() -> Finished {
+        Finished {
+            jobs: 0,
+            all_ok: true,
+            keep_bytes: 0,
+            torn: false,
+        }
+    }
+}
+
 /// Whether a job succeeded: it ran (`ok`) and, for a simulate job, its
 /// mission did not fail (`result.failure` is null), as `simulate`'s own exit
 /// status says. The batch exits 1 unless every job succeeded.
@@ -51,12 +63,7 @@ pub fn finished(
     batch_sha256: &str,
     selected: &[(usize, String)],
 ) -> Result<Finished, String> {
-    let mut done = Finished {
-        jobs: 0,
-        all_ok: true,
-        keep_bytes: 0,
-        torn: false,
-    };
+    let mut done = Finished::nothing();
     let mut at = 0;
     while at < text.len() {
         let rest = &text[at..];

@@ -85,13 +85,14 @@ pub fn run(args: DemoArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         .map(|(scene, r)| flight::fly(scene, r.params(), &cfg))
         .collect::<Result<_, _>>()
         .map_err(error::input)?;
+    let db = Input::db(global);
     let mut results = Vec::new();
     let mut all_ok = true;
     for (((scene, retrieval), f), input) in rows.iter().zip(&flights).zip(inputs) {
         let outputs = write_outputs(&args.out.join(&scene.name), scene, f, false)?;
         all_ok &= f.succeeded();
         let run = RunInfo::of_flight(
-            global,
+            db.as_ref(),
             input,
             retrieval,
             cfg.seed,

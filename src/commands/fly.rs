@@ -429,7 +429,7 @@ async fn fly_sim(
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join("fly-sim").join(&scene.name));
     let run = RunInfo::of_flight(
-        global,
+        Input::db(global).as_ref(),
         scene_input(a),
         chosen,
         a.seed,
@@ -520,7 +520,7 @@ async fn fly_radio(
         }),
         progress: !(global.quiet || global.json),
         run: RunInfo::of_flight(
-            global,
+            Input::db(global).as_ref(),
             scene_input(a),
             chosen,
             a.seed,

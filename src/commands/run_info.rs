@@ -41,6 +41,16 @@ pub struct RunInfo {
 }
 
 impl Input {
+    /// The database the command reads (`--db`, ./scenarios.json, the
+    /// installed or the built-in copy), hashed; None if it cannot be read.
+    /// Read once per command: a batch's jobs share it.
+    pub fn db(global: &GlobalArgs) -> Option<Input> {
+        read_db(global).ok().map(|(text, origin)| Input {
+            path: origin,
+            sha256: sha256_hex(text.as_bytes()),
+        })
+    }
+
     /// A file, hashed as it is on disk now (None if it cannot be read).
     pub fn file(path: &Path) -> Option<Input> {
         let bytes = std::fs::read(path).ok()?;
@@ -66,10 +76,10 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 
 impl RunInfo {
     /// The record of a flight of `scene` (the scene file, or the image it
-    /// was perceived from) with the parameters `chosen`; the database is
-    /// named when the parameters came from it.
+    /// was perceived from) with the parameters `chosen`; the database `db`
+    /// (see [`Input::db`]) is named when the parameters came from it.
     pub fn of_flight(
-        global: &GlobalArgs,
+        db: Option<&Input>,
         scene: Option<Input>,
         chosen: &RetrievalReport,
         seed: u64,
@@ -78,10 +88,7 @@ impl RunInfo {
     ) -> RunInfo {
         let db = match chosen {
             RetrievalReport::Given(Given::File { .. }) => None,
-            _ => read_db(global).ok().map(|(text, origin)| Input {
-                path: origin,
-                sha256: sha256_hex(text.as_bytes()),
-            }),
+            _ => db.cloned(),
         };
         RunInfo {
             tool: TOOL,

@@ -272,7 +272,7 @@ pub fn run(args: SimulateArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         PhysicsArg::Dyn => Physics::Dyn,
     };
     let run = RunInfo::of_flight(
-        global,
+        Input::db(global).as_ref(),
         Input::file(&args.scene),
         &chosen,
         args.seed,
@@ -448,7 +448,7 @@ pub(crate) mod tests {
         let (scene, f) = short_flight();
         let auto = retrieved(&scene, "hard-b1-a0");
         let run = RunInfo::of_flight(
-            &GlobalArgs::default(),
+            None,
             None,
             &auto,
             0,

@@ -38,6 +38,18 @@ pub struct Crop {
     pub height_px: u32,
 }
 
+impl Crop {
+    /// The whole of a `width_px` × `height_px` image.
+    pub fn whole(width_px: u32, height_px: u32) -> Crop {
+        Crop {
+            x_px: 0,
+            y_px: 0,
+            width_px,
+            height_px,
+        }
+    }
+}
+
 impl std::str::FromStr for Crop {
     type Err = String;
     /// `X,Y,W,H` in pixels.
@@ -137,12 +149,7 @@ pub fn prepare_image(bytes: &[u8], crop: Option<Crop>) -> Result<PreparedImage, 
     check_size(w, h)?;
     let crop = match crop {
         Some(c) => check_crop(c, w, h)?,
-        None => Crop {
-            x_px: 0,
-            y_px: 0,
-            width_px: w,
-            height_px: h,
-        },
+        None => Crop::whole(w, h),
     };
     let img = reader(bytes, format).decode()?;
     let whole = crop.x_px == 0 && crop.y_px == 0 && crop.width_px == w && crop.height_px == h;
