@@ -239,8 +239,15 @@ async fn retries_503_then_succeeds_and_reads_a_truncated_answer() {
         .all(|r| r.url.path() != "/v1/models"));
 }
 
+/// A server of this test's own, not one from wiremock's pool: a request
+/// count must not see a request that another test's client sent late.
+async fn own_server() -> MockServer {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    MockServer::builder().listener(listener).start().await
+}
+
 async fn failing(status: u16, body: Value) -> (PerceptionError, usize) {
-    let server = MockServer::start().await;
+    let server = own_server().await;
     mount_models(&server).await;
     Mock::given(method("POST"))
         .respond_with(ResponseTemplate::new(status).set_body_json(body))
@@ -262,7 +269,7 @@ async fn auth_refusal_is_not_retried_and_says_what_to_check() {
         json!({"error": {"message": "Unauthorized", "type": "invalid_request_error"}}),
     )
     .await;
-    assert_eq!(n, 1);
+    assert_eq!(n, 1, "{e}");
     assert_eq!(e.class(), impedancegpt::error::ErrorClass::External);
     let line = e.to_string();
     assert!(
@@ -277,7 +284,7 @@ async fn auth_refusal_is_not_retried_and_says_what_to_check() {
         json!({"object": "error", "message": "too many images", "code": 400}),
     )
     .await;
-    assert_eq!(n, 1);
+    assert_eq!(n, 1, "{e}");
     assert!(e.to_string().contains("too many images"));
 }
 
@@ -288,7 +295,7 @@ async fn plain_500_is_retried_once() {
         json!({"object": "error", "message": "boom", "code": 500}),
     )
     .await;
-    assert_eq!(n, 2);
+    assert_eq!(n, 2, "{e}");
     assert!(
         matches!(
             e,
