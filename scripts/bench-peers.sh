@@ -526,6 +526,9 @@ def report(work, out_md):
     md.append("## Retrieval against sentence-transformers + faiss-cpu\n")
     if ret:
         R = {r["key"]: r for r in ret["rows"]}
+        py_batches = [R[k] for k in ("py_batch_default", "py_batch_1thr") if k in R]
+        if py_batches:
+            R["py_batch_best"] = min(py_batches, key=lambda r: r["median_ms"])
         md.append(f"scripts/bench_peer_retrieval.py: the same {ret['queries']} queries against "
                   f"the {ret['descriptions']} descriptions of {Path(ret['corpus']).name}; "
                   f"sentence-transformers {ret['sentence_transformers']} (torch {ret['torch']}, "
@@ -547,6 +550,9 @@ def report(work, out_md):
             ("one query in a running process, ours (default threads) vs python (torch default threads)",
              "py_query_default", "ours_query_default"),
             ("one query in a running process, both on 1 thread", "py_query_1thr", "ours_query_1thr"),
+            ("per query, many at once, ours (default threads) vs python (torch fastest)",
+             "py_batch_best", "ours_batch_default"),
+            ("per query, many at once, both on 1 thread", "py_batch_1thr", "ours_batch_1thr"),
             ("one query as a whole process (python import+load+search vs `retrieve --text`)",
              "py_oneshot", "ours_oneshot_retrieve"),
         ]

@@ -9,9 +9,12 @@ repo and builds the release binary). Not run by CI.
 What is timed, for each stack:
   * model load (in-process);
   * one query, in-process: embed + nearest-neighbour search over the database
-    (Python: model.encode + index.search; ours: the gap between consecutive
-    result lines of `retrieve --json --text-file`, which embeds and searches
-    one line at a time in one process);
+    (Python: model.encode + index.search; ours: a line written to a running
+    `retrieve --json --text-file -`, which answers each line of its standard
+    input before it reads the next, until its answer is read back);
+  * per query, many at once: Python model.encode of the whole list (batches
+    of 16) + one search; ours `retrieve --text-file` of the whole list (it
+    embeds the lines in batches), less a run of one line;
   * one query as a whole process, start-up included (Python: import, load,
     index, embed, search; ours: `retrieve --json --text Q`, and `embed --json
     --text Q` per query).
@@ -147,6 +150,17 @@ class PythonStack:
         d, i = self.index.search(v.astype("float32"), 3)
         return self.ids[int(i[0][0])], v[0]
 
+    def time_batched(self, queries, batch_size=16):
+        """Wall and CPU ms per query when all are encoded in one call
+        (sentence-transformers batches them) and searched at once."""
+        c0, t0 = cpu_self(), time.perf_counter()
+        v = self.model.encode(queries, batch_size=batch_size, normalize_embeddings=True,
+                              convert_to_numpy=True)
+        self.index.search(v.astype("float32"), 3)
+        t1, c1 = time.perf_counter(), cpu_self()
+        n = len(queries)
+        return (t1 - t0) * 1e3 / n, (c1 - c0) * 1e3 / n
+
     def time_queries(self, queries):
         for q in queries[:3]:
             self.query(q)  # warm-up
@@ -162,33 +176,69 @@ class PythonStack:
         return walls, cpus, tops, vecs
 
 
-def ours_in_process(binary, db, warm, queries, threads=None):
-    """Per-query wall ms from the arrival times of `retrieve --text-file` lines
-    (the first line, `warm`, which includes start-up, is dropped), the
-    process's CPU ms, and the top ids."""
-    with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as f:
-        f.write("\n".join([warm] + queries) + "\n")
-        path = f.name
+def _env(threads):
     env = dict(os.environ)
     if threads:
         env["RAYON_NUM_THREADS"] = str(threads)
-    try:
-        cmd = [binary, "--json", "--db", db, "retrieve", "--top-k", "3", "--text-file", path]
+    return env
+
+
+def ours_one_by_one(binary, db, warm, queries, threads=None):
+    """One query at a time in a running process: `retrieve --text-file -`
+    answers each line of its standard input before reading the next. Per-query
+    wall ms from writing the line to reading its answer (the first line,
+    `warm`, is not timed), CPU ms per query, and the top ids."""
+    cmd = [binary, "--json", "--db", db, "retrieve", "--top-k", "3", "--text-file", "-"]
+
+    def session(lines):
         c0 = cpu_children()
-        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             env=env)
-        stamps, tops = [], []
-        for line in p.stdout:
-            stamps.append(time.perf_counter())
-            tops.append(json.loads(line)["scenario"]["id"])
+        p = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env=_env(threads))
+        walls, tops = [], []
+        for i, q in enumerate([warm] + lines):
+            t0 = time.perf_counter()
+            p.stdin.write(q + "\n")
+            p.stdin.flush()
+            line = p.stdout.readline()
+            if not line:
+                sys.exit(f"{binary} retrieve stopped answering: {p.stderr.read().strip()}")
+            if i:
+                walls.append((time.perf_counter() - t0) * 1e3)
+                tops.append(json.loads(line)["scenario"]["id"])
+        p.stdin.close()
         err = p.stderr.read()
         if p.wait() != 0:
             sys.exit(f"{binary} retrieve failed: {err.strip()}")
-        cpu_ms = (cpu_children() - c0) * 1e3
-    finally:
-        os.unlink(path)
-    gaps = [(b - a) * 1e3 for a, b in zip(stamps, stamps[1:])]
-    return gaps, cpu_ms, tops[1:]
+        return walls, tops, (cpu_children() - c0) * 1e3
+
+    walls, tops, cpu_all = session(queries)
+    _, _, cpu_base = session([])
+    return walls, (cpu_all - cpu_base) / len(queries), tops
+
+
+def ours_batched(binary, db, warm, queries, threads=None):
+    """All queries from one `--text-file` (embedded in batches): wall and CPU
+    ms per query, from a run with the queries minus a run with `warm` alone
+    (start-up and model load cancel out)."""
+    def run(lines):
+        with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as f:
+            f.write("\n".join([warm] + lines) + "\n")
+            path = f.name
+        try:
+            cmd = [binary, "--json", "--db", db, "retrieve", "--top-k", "3", "--text-file", path]
+            c0, t0 = cpu_children(), time.perf_counter()
+            p = subprocess.run(cmd, capture_output=True, text=True, env=_env(threads))
+            wall, cpu = (time.perf_counter() - t0) * 1e3, (cpu_children() - c0) * 1e3
+            if p.returncode != 0:
+                sys.exit(f"{binary} retrieve failed: {p.stderr.strip()}")
+        finally:
+            os.unlink(path)
+        return wall, cpu, [json.loads(l)["scenario"]["id"] for l in p.stdout.splitlines()][1:]
+
+    wall_all, cpu_all, tops = run(queries)
+    wall_base, cpu_base, _ = run([])
+    n = len(queries)
+    return (wall_all - wall_base) / n, (cpu_all - cpu_base) / n, tops
 
 
 def main():
@@ -226,20 +276,31 @@ def main():
     default_threads = torch.get_num_threads()
     py_runs = {default_threads: ([], []), 1: ([], [])}
     our_runs = {None: ([], []), 1: ([], [])}
+    py_batch = {default_threads: ([], []), 1: ([], [])}
+    our_batch = {None: ([], []), 1: ([], [])}
     for _ in range(args.rounds):
         for n, (walls, cpus) in py_runs.items():
             torch.set_num_threads(n)
             w, c, py_tops, py_vecs = py.time_queries(queries)
             walls += w
             cpus += c
+            bw, bc = py.time_batched(queries)
+            py_batch[n][0].append(bw)
+            py_batch[n][1].append(bc)
         torch.set_num_threads(default_threads)
         if db_for_binary:
             for n, (walls, cpus) in our_runs.items():
-                g, total_cpu, our_tops = ours_in_process(args.binary, db_for_binary,
-                                                         queries[0], queries, n)
-                _, base_cpu, _ = ours_in_process(args.binary, db_for_binary, queries[0], [], n)
-                walls += g
-                cpus.append((total_cpu - base_cpu) / len(queries))
+                w, cpu, our_tops = ours_one_by_one(args.binary, db_for_binary, queries[0],
+                                                   queries, n)
+                walls += w
+                cpus.append(cpu)
+                bw, bc, batch_tops = ours_batched(args.binary, db_for_binary, queries[0],
+                                                  queries, n)
+                if batch_tops != our_tops:
+                    sys.exit("ours: the batched --text-file chose other scenarios than "
+                             "one query at a time")
+                our_batch[n][0].append(bw)
+                our_batch[n][1].append(bc)
 
     # Whole processes, one query each.
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
@@ -283,6 +344,15 @@ def main():
             label = f"{n} thr" if n else "default thr"
             key = "ours_query_1thr" if n else "ours_query_default"
             row(key, f"ours:   one query, embed + search (retrieve), {label}", walls, cpus)
+    for n, (walls, cpus) in py_batch.items():
+        key = "py_batch_1thr" if n == 1 else "py_batch_default"
+        row(key, f"python: per query, {len(queries)} encoded at once, torch {n} thr", walls, cpus)
+    if db_for_binary:
+        for n, (walls, cpus) in our_batch.items():
+            label = f"{n} thr" if n else "default thr"
+            key = "ours_batch_1thr" if n else "ours_batch_default"
+            row(key, f"ours:   per query, {len(queries)} from one --text-file, {label}",
+                walls, cpus)
     row("py_oneshot", "python: whole process, 1 query (import+load+search)", *zip(*one_py))
     if one_ours_ret:
         row("ours_oneshot_retrieve", "ours:   whole process, 1 query (retrieve --text)",

@@ -273,3 +273,93 @@ fn works_from_any_directory_with_the_built_in_database() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("scenarios.json"), "{}", stderr(&o));
 }
+
+fn json_lines(o: &Output) -> Vec<Value> {
+    assert!(o.status.success(), "failed: {}", stderr(o));
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect()
+}
+
+/// A text file's lines are embedded in batches (of mixed lengths, in chunks
+/// of lines); each line's answer must be the one it gets alone, one line at
+/// a time from standard input (`--text-file -`).
+#[test]
+fn batched_lines_answer_as_one_at_a_time_does() {
+    use std::io::Write;
+    let words = ["two", "no", "a single", "three", "several", "4"];
+    let things = ["people", "stands", "walking humans", "tripods and a person"];
+    let places = [
+        "before the gate",
+        "after the gate, far apart",
+        "on both sides of the gate, tightly packed, and one of them is moving slowly",
+    ];
+    let mut lines = Vec::new();
+    for (i, w) in words.iter().enumerate() {
+        for (j, t) in things.iter().enumerate() {
+            for p in places {
+                lines.push(format!("{w} {t} {p} (room {i}{j})"));
+            }
+        }
+    }
+    assert!(lines.len() > 64, "more than one chunk");
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("q.txt");
+    std::fs::write(&f, lines.join("\n") + "\n").unwrap();
+    let batched = json_lines(&run(&[
+        "--json",
+        "retrieve",
+        "--text-file",
+        f.to_str().unwrap(),
+    ]));
+
+    let mut child = bin()
+        .args(["--json", "retrieve", "--text-file", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    {
+        // The first answer comes while standard input is still open.
+        let mut stdin = child.stdin.take().unwrap();
+        let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+        writeln!(stdin, "{}", lines[0]).unwrap();
+        stdin.flush().unwrap();
+        let mut first = String::new();
+        std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
+        let first: Value = serde_json::from_str(&first).unwrap();
+        assert_eq!(first["description"], lines[0].as_str());
+        writeln!(stdin, "\n  ").unwrap();
+        for l in &lines[1..] {
+            writeln!(stdin, "{l}").unwrap();
+        }
+        drop(stdin);
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+        let one_by_one: Vec<Value> = std::iter::once(first)
+            .chain(rest.lines().map(|l| serde_json::from_str(l).unwrap()))
+            .collect();
+        assert_eq!(one_by_one.len(), lines.len());
+        for ((a, b), l) in batched.iter().zip(&one_by_one).zip(&lines) {
+            assert_eq!(a["description"], l.as_str());
+            assert_eq!(b["description"], l.as_str());
+            assert_eq!(a["scenario"]["id"], b["scenario"]["id"], "{l}");
+            let (da, db) = (
+                a["distance"].as_f64().unwrap(),
+                b["distance"].as_f64().unwrap(),
+            );
+            assert!((da - db).abs() < 1e-5, "{l}: {da} vs {db}");
+        }
+    }
+    assert!(child.wait().unwrap().success());
+
+    // Nothing to answer on standard input is an input error.
+    let o = bin()
+        .args(["retrieve", "--text-file", "-"])
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    assert_input_error(&o, "standard input");
+}

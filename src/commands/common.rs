@@ -162,9 +162,39 @@ impl Retriever {
     /// description must not be empty.
     pub fn retrieve(&self, query: Query, top_k: usize) -> anyhow::Result<Retrieved> {
         let vector = self.embed_query(&query.description)?;
+        self.rank(query, &vector, top_k)
+    }
+
+    /// [`Retriever::retrieve`] for many queries, in order, with the same
+    /// results: the descriptions are embedded in batches of similar length,
+    /// so each batch streams the model's weights from memory once instead
+    /// of once per query.
+    pub fn retrieve_many(
+        &self,
+        queries: Vec<Query>,
+        top_k: usize,
+    ) -> anyhow::Result<Vec<Retrieved>> {
+        if queries.iter().any(|q| q.description.trim().is_empty()) {
+            return Err(error::input(anyhow::anyhow!("the query text is empty")));
+        }
+        let texts: Vec<&str> = queries.iter().map(|q| q.description.as_str()).collect();
+        let vectors = self
+            .embedder
+            .embed_many(&texts)
+            .map_err(error::input)
+            .context("embedding the queries")?;
+        queries
+            .into_iter()
+            .zip(vectors)
+            .map(|(q, e)| self.rank(q, &e.vector, top_k))
+            .collect()
+    }
+
+    /// Rank the database for a query whose description embeds to `vector`.
+    fn rank(&self, query: Query, vector: &[f32], top_k: usize) -> anyhow::Result<Retrieved> {
         if self.embedding_only {
             let r =
-                retrieve::retrieve(&self.db, &self.index, &vector, top_k).map_err(error::input)?;
+                retrieve::retrieve(&self.db, &self.index, vector, top_k).map_err(error::input)?;
             return Ok(Retrieved::new(
                 &self.db,
                 query.description,
@@ -174,7 +204,7 @@ impl Retriever {
         }
         let features = query.features();
         let (r, choice) =
-            retrieve::retrieve_hybrid(&self.db, &self.index, &vector, &features, top_k)
+            retrieve::retrieve_hybrid(&self.db, &self.index, vector, &features, top_k)
                 .map_err(error::input)?;
         Ok(
             Retrieved::new(&self.db, query.description, query.observed, &r)

@@ -2,13 +2,19 @@
 //! lines of a file), embed, find the nearest scenario, print its parameters.
 
 use crate::cli::GlobalArgs;
-use crate::commands::common::{human, load_retriever, Query, DEFAULT_TOP_K};
+use crate::commands::common::{human, load_retriever, Query, Retriever, DEFAULT_TOP_K};
 use crate::commands::describe::{parse_xy, PerceptionFlags};
 use crate::error;
 use crate::perception;
+use crate::rag::report::Retrieved;
 use crate::scene::Scene;
 use clap::ArgGroup;
+use std::io::{BufRead, Write};
 use std::path::PathBuf;
+
+/// Lines of a `--text-file` embedded together: several of the embedder's
+/// batches, yet small enough that results of a long file keep coming.
+const QUERIES_PER_CHUNK: usize = 64;
 
 #[derive(Debug, clap::Args)]
 #[command(group(ArgGroup::new("query").required(true).args(["text", "text_file", "scene", "image"])))]
@@ -17,7 +23,9 @@ pub struct RetrieveArgs {
     #[arg(long)]
     pub text: Option<String>,
     /// A file with one query per non-empty line; prints one result per line
-    /// (JSON Lines with --json).
+    /// (JSON Lines with --json). The lines are embedded in batches. `-`
+    /// reads standard input and answers each line as soon as it arrives (a
+    /// long-running process that scripts pipe queries into).
     #[arg(long, value_name = "FILE")]
     pub text_file: Option<PathBuf>,
     /// A scene file: its ground truth is described, then retrieved.
@@ -53,6 +61,10 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
             return Err(error::input(anyhow::anyhow!("--text: the query is empty")));
         }
         vec![Query::text(t.clone())]
+    } else if args.text_file.as_deref() == Some(std::path::Path::new("-")) {
+        let mut retriever = load_retriever(global)?;
+        retriever.embedding_only = args.embedding_only;
+        return answer_stdin(&retriever, top_k, global);
     } else if let Some(f) = &args.text_file {
         let content = std::fs::read_to_string(f)
             .map_err(|e| error::input(anyhow::anyhow!("{}: cannot read: {e}", f.display())))?;
@@ -93,13 +105,57 @@ pub fn run(args: RetrieveArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
         None => load_retriever(global)?,
     };
     retriever.embedding_only = args.embedding_only;
-    for q in queries {
-        let r = retriever.retrieve(q, top_k)?;
-        if global.json {
-            println!("{}", serde_json::to_string(&r)?);
-        } else {
-            print!("{}", human(&r));
+    // A text file's lines go through the model a chunk at a time (the
+    // results of a chunk print together, in order): batching shares one
+    // pass over the weights between its queries.
+    let mut queries = queries.into_iter().peekable();
+    while queries.peek().is_some() {
+        let chunk: Vec<Query> = queries.by_ref().take(QUERIES_PER_CHUNK).collect();
+        let out = std::io::stdout();
+        let mut out = out.lock();
+        for r in retriever.retrieve_many(chunk, top_k)? {
+            write_result(&mut out, &r, global.json)?;
         }
+        out.flush()?;
     }
     Ok(0)
+}
+
+/// `--text-file -`: one result per non-empty line of standard input, written
+/// and flushed before the next line is read.
+fn answer_stdin(retriever: &Retriever, top_k: usize, global: &GlobalArgs) -> anyhow::Result<u8> {
+    let mut answered = 0usize;
+    for (n, line) in std::io::stdin().lock().lines().enumerate() {
+        let line = line.map_err(|e| {
+            error::input(anyhow::anyhow!(
+                "standard input, line {}: cannot read: {e}",
+                n + 1
+            ))
+        })?;
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let r = retriever.retrieve(Query::text(line.to_string()), top_k)?;
+        let out = std::io::stdout();
+        let mut out = out.lock();
+        write_result(&mut out, &r, global.json)?;
+        out.flush()?;
+        answered += 1;
+    }
+    if answered == 0 {
+        return Err(error::input(anyhow::anyhow!(
+            "standard input held no non-empty line to query"
+        )));
+    }
+    Ok(0)
+}
+
+fn write_result(out: &mut impl Write, r: &Retrieved, json: bool) -> anyhow::Result<()> {
+    if json {
+        writeln!(out, "{}", serde_json::to_string(r)?)?;
+    } else {
+        write!(out, "{}", human(r))?;
+    }
+    Ok(())
 }

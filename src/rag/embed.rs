@@ -28,6 +28,26 @@ const BATCH_SIZE: usize = 16;
 /// Most padded tokens per real token a batch may carry.
 const MAX_PADDING_RATIO: f64 = 1.25;
 
+/// The environment variable candle (and rayon) read for their thread count.
+const THREADS_ENV: &str = "RAYON_NUM_THREADS";
+
+/// Fix the thread count candle's matrix products use, once, before any
+/// thread starts (call it first thing in `main`). Unless `RAYON_NUM_THREADS`
+/// is set, candle works the count out again on every matrix product — on
+/// Linux by reading and parsing /proc/cpuinfo, 48 times per query — so this
+/// sets it to rayon's own default, the CPUs this process may use: rayon's
+/// pool is the size it would have been, and candle asks nothing more. A value
+/// the user set is kept.
+pub fn fix_thread_count() {
+    if std::env::var_os(THREADS_ENV).is_some() {
+        return;
+    }
+    if let Ok(n) = std::thread::available_parallelism() {
+        // Sound: called before any other thread exists.
+        std::env::set_var(THREADS_ENV, n.get().to_string());
+    }
+}
+
 /// One text's embedding: a unit vector and the tokens it was made from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Embedding {
@@ -153,7 +173,11 @@ impl Embedder {
         let ids = Tensor::from_vec(ids, shape, &self.device)?;
         let type_ids = Tensor::from_vec(type_ids, shape, &self.device)?;
         let mask_t = Tensor::from_vec(mask.clone(), shape, &self.device)?;
-        let hidden = self.model.forward(&ids, &type_ids, Some(&mask_t))?;
+        // The pass runs on one of rayon's workers, so the matrix products'
+        // parallel parts are shared with a worker still spinning from the
+        // previous one, instead of this thread handing each of them to the
+        // pool and sleeping until it is done.
+        let hidden = rayon::scope(|_| self.model.forward(&ids, &type_ids, Some(&mask_t)))?;
         let (_, _, dim) = hidden.dims3()?;
         let hidden: Vec<f32> = hidden.flatten_all()?.to_vec1()?;
         (0..rows)
