@@ -117,7 +117,7 @@ pub struct LeaderInput<'a> {
     /// Speed cap from the cruise limit, the waiting factor and soft obstacles.
     pub speed_cap_mps: f64,
     /// The goal is a waypoint to fly through (a gate's), not to stop at: no
-    /// braking toward it and no goal fade of the repulsion.
+    /// braking toward it.
     pub waypoint: bool,
     pub fence: &'a Fence,
 }
@@ -208,12 +208,11 @@ impl LeaderPlanner {
         // Near the goal the repulsion takes the GNRON form: the potential
         // ½·k_rep·(1/D − 1/d₀)²·u², u = dist/goal_fade, whose gradient has the
         // paper's term × u² plus a pull toward the goal, so the goal stays the
-        // minimum even beside an obstacle.
-        let u = if inp.waypoint {
-            1.0
-        } else {
-            (dist / cfg.goal_fade_m).min(1.0)
-        };
+        // minimum even beside an obstacle. A waypoint too: the fade only
+        // acts within goal_fade of it, so a gate's exit point that an
+        // obstacle just past the gate brought close stays reachable (the
+        // look-ahead point of the passage is always further than that).
+        let u = (dist / cfg.goal_fade_m).min(1.0);
         let mut push = Vector2::zeros();
         for (j, o) in inp.obstacles.iter().enumerate() {
             let Some((d, n)) = clearance(inp.pos_m, o, cfg.keep_out_m(o, 0.0), cfg.predict_s)

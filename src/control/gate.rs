@@ -61,6 +61,8 @@ pub struct GatePassage {
     ramp_m: f64,
     /// Where the leader leaves the centre line (m past the gate).
     exit_m: f64,
+    /// … which is at most this (m: just short of the goal's distance).
+    exit_goal_m: f64,
     /// Half the free width between the posts, less the hard margin (m).
     half_width_m: f64,
     /// Half the distance between the posts' centres (m).
@@ -178,7 +180,8 @@ impl GatePassage {
             }
         };
         let waypoint_m = reach(approach_m.min(-s_start).max(0.0), -1.0);
-        let exit_m = reach(hold_m.min(s_goal - 0.05).max(0.0), 1.0);
+        let exit_goal_m = s_goal - 0.05;
+        let exit_m = reach(hold_m.min(exit_goal_m).max(0.0), 1.0);
         Ok(Some(GatePassage {
             centre,
             normal,
@@ -187,6 +190,7 @@ impl GatePassage {
             hold_m,
             ramp_m,
             exit_m,
+            exit_goal_m,
             waypoint_m,
             half_width_m: 0.5 * width,
             half_span_m: 0.5 * (b - a).norm(),
@@ -234,7 +238,16 @@ impl GatePassage {
         {
             self.stage = Stage::Through;
         }
-        if self.stage == Stage::Through && s >= self.exit_m - 0.05 {
+        // Through once at the exit point; where an obstacle just past the gate
+        // brought that point close (short of the hold), once across the line
+        // and within `ARRIVE_M` of it: the guard holds the leader off the
+        // obstacle's keep-out a little before the point itself.
+        let exit = self.centre + self.normal * self.exit_m;
+        let shortened = self.exit_m < self.hold_m.min(self.exit_goal_m) - LINE_STEP_M;
+        if self.stage == Stage::Through
+            && (s >= self.exit_m - 0.05
+                || (shortened && s > 0.0 && (leader - exit).norm() < ARRIVE_M))
+        {
             self.stage = Stage::Done;
         }
         match self.stage {
@@ -555,6 +568,48 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("leave 0.25 m"), "{e}");
+    }
+
+    #[test]
+    fn an_exit_brought_close_by_people_past_the_gate_is_reached_short_of_it() {
+        let cfg = ControlConfig::default();
+        let mut ring = Vec::new();
+        slot_offsets(2, 0.65, &mut ring);
+        let person = |y: f64| {
+            ObstacleView::new(
+                Vector2::new(0.9, y),
+                Vector2::zeros(),
+                0.25,
+                crate::params::ObstacleKind::Soft,
+            )
+        };
+        let people = [person(0.35), person(-0.25)];
+        let (start, goal) = (Vector2::new(-2.6, 0.0), Vector2::new(2.6, 0.0));
+        let plan = |obstacles: &[ObstacleView]| {
+            GatePassage::plan(&gate(1.6), start, goal, &ring, 0.65, &cfg, obstacles)
+                .unwrap()
+                .unwrap()
+        };
+        let mut p = plan(&people);
+        assert!(
+            p.exit_m < p.hold_m - LINE_STEP_M,
+            "the people shorten the exit: {} vs {}",
+            p.exit_m,
+            p.hold_m
+        );
+        p.waypoint(Vector2::new(-p.waypoint_m, 0.0));
+        assert_eq!(p.stage(), Stage::Through);
+        // Not across the line yet: still led through.
+        assert!(p.waypoint(Vector2::new(-0.05, 0.0)).is_some());
+        // Across, where the guard holds it short of the exit point: done.
+        assert_eq!(p.waypoint(Vector2::new(p.exit_m - 0.1, 0.0)), None);
+        assert_eq!(p.stage(), Stage::Done);
+        // With nothing past the gate the full exit is flown.
+        let mut free = plan(&[]);
+        free.waypoint(Vector2::new(-free.waypoint_m, 0.0));
+        assert!(free
+            .waypoint(Vector2::new(free.exit_m - 0.1, 0.0))
+            .is_some());
     }
 
     #[test]

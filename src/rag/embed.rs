@@ -30,21 +30,31 @@ const MAX_PADDING_RATIO: f64 = 1.25;
 
 /// The environment variable candle (and rayon) read for their thread count.
 const THREADS_ENV: &str = "RAYON_NUM_THREADS";
+/// The environment variable sizing candle's own pool for element-wise ops.
+const CANDLE_THREADS_ENV: &str = "CANDLE_NUM_THREADS";
 
-/// Fix the thread count candle's matrix products use, once, before any
-/// thread starts (call it first thing in `main`). Unless `RAYON_NUM_THREADS`
-/// is set, candle works the count out again on every matrix product — on
-/// Linux by reading and parsing /proc/cpuinfo, 48 times per query — so this
-/// sets it to rayon's own default, the CPUs this process may use: rayon's
-/// pool is the size it would have been, and candle asks nothing more. A value
-/// the user set is kept.
+/// Fix the thread counts candle uses, once, before any thread starts (call
+/// it first thing in `main`); a value the user set is kept.
+///
+/// - Unless `RAYON_NUM_THREADS` is set, candle works out the count for its
+///   matrix products again on every product — on Linux by reading and
+///   parsing /proc/cpuinfo, 48 times per query. It is set to rayon's own
+///   default, the CPUs this process may use: rayon's pool keeps its size and
+///   candle asks nothing more.
+/// - `CANDLE_NUM_THREADS` is set to 1: candle's second pool, for element-wise
+///   ops, keeps its threads spinning between ops, on the same cores as
+///   rayon's workers doing the matrix products. A 24-row activation is too
+///   small to share out, and the spinning cost more than it saved (a
+///   200-line `retrieve --text-file`: 3.05 s → 1.82 s on 2 cores).
 pub fn fix_thread_count() {
-    if std::env::var_os(THREADS_ENV).is_some() {
-        return;
+    if std::env::var_os(THREADS_ENV).is_none() {
+        if let Ok(n) = std::thread::available_parallelism() {
+            // Sound: called before any other thread exists.
+            std::env::set_var(THREADS_ENV, n.get().to_string());
+        }
     }
-    if let Ok(n) = std::thread::available_parallelism() {
-        // Sound: called before any other thread exists.
-        std::env::set_var(THREADS_ENV, n.get().to_string());
+    if std::env::var_os(CANDLE_THREADS_ENV).is_none() {
+        std::env::set_var(CANDLE_THREADS_ENV, "1");
     }
 }
 
