@@ -1,8 +1,13 @@
 //! Hybrid retrieval against the paper's embedding-only nearest neighbour on
-//! the two hand-written labelled sets shipped in `assets/eval/` (the real
+//! the three hand-written labelled sets shipped in `assets/eval/` (the real
 //! binary and model): `retrieval-cases.jsonl`, the set the text reader was
-//! developed against, and `retrieval-heldout.jsonl`, written afterwards by
-//! someone who saw neither the code nor the first set, and never tuned on.
+//! first developed against; `retrieval-heldout.jsonl`, written afterwards by
+//! someone who saw neither the code nor the first set — held out at first,
+//! the reader was later extended with its misses in view, so it is now a
+//! development set too; `retrieval-heldout2.jsonl`, written after that by
+//! someone who saw neither the code nor the other sets, measured once
+//! (3 unsafe picks, fixed since by general rules for how people are named)
+//! and otherwise not tuned on. None may ever give a person stiff parameters.
 
 use serde_json::Value;
 
@@ -23,7 +28,8 @@ fn hybrid_retrieval_beats_the_embedding_alone_and_is_never_unsafe() {
     // (set, least exact rate, least kind rate of the hybrid)
     for (cases, min_exact, min_kind) in [
         ("assets/eval/retrieval-cases.jsonl", 0.95, 1.0),
-        ("assets/eval/retrieval-heldout.jsonl", 0.65, 0.85),
+        ("assets/eval/retrieval-heldout.jsonl", 0.95, 1.0),
+        ("assets/eval/retrieval-heldout2.jsonl", 0.7, 0.95),
     ] {
         let v = eval(cases);
         assert!(v["cases"].as_u64().unwrap() >= 70, "{cases}");
