@@ -336,23 +336,22 @@ def main():
 
     rows.append({"key": "py_load", "what": "python: model load (in-process)",
                  "median_ms": py.load_ms, "p90_ms": None, "n": 1, "cpu_median_ms": None})
-    for n, (walls, cpus) in py_runs.items():
-        key = "py_query_1thr" if n == 1 else "py_query_default"
-        row(key, f"python: one query, embed + faiss search, torch {n} thr", walls, cpus)
+    def thread_rows(stack, kind, runs, what):
+        # runs: {threads: (walls, cpus)}: 1 thread, or the stack's default
+        # (python: torch's count; ours: None, the binary's own choice).
+        for n, (walls, cpus) in runs.items():
+            if stack == "py":
+                name = f"python: {what}, torch {n} thr"
+            else:
+                name = f"ours:   {what}, {'1 thr' if n == 1 else 'default thr'}"
+            row(f"{stack}_{kind}_{'1thr' if n == 1 else 'default'}", name, walls, cpus)
+
+    thread_rows("py", "query", py_runs, "one query, embed + faiss search")
     if db_for_binary:
-        for n, (walls, cpus) in our_runs.items():
-            label = f"{n} thr" if n else "default thr"
-            key = "ours_query_1thr" if n else "ours_query_default"
-            row(key, f"ours:   one query, embed + search (retrieve), {label}", walls, cpus)
-    for n, (walls, cpus) in py_batch.items():
-        key = "py_batch_1thr" if n == 1 else "py_batch_default"
-        row(key, f"python: per query, {len(queries)} encoded at once, torch {n} thr", walls, cpus)
+        thread_rows("ours", "query", our_runs, "one query, embed + search (retrieve)")
+    thread_rows("py", "batch", py_batch, f"per query, {len(queries)} encoded at once")
     if db_for_binary:
-        for n, (walls, cpus) in our_batch.items():
-            label = f"{n} thr" if n else "default thr"
-            key = "ours_batch_1thr" if n else "ours_batch_default"
-            row(key, f"ours:   per query, {len(queries)} from one --text-file, {label}",
-                walls, cpus)
+        thread_rows("ours", "batch", our_batch, f"per query, {len(queries)} from one --text-file")
     row("py_oneshot", "python: whole process, 1 query (import+load+search)", *zip(*one_py))
     if one_ours_ret:
         row("ours_oneshot_retrieve", "ours:   whole process, 1 query (retrieve --text)",
