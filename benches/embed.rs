@@ -1,7 +1,8 @@
 //! Embedder speed: model load (resolve with a fresh stamp + mmap + tokenizer),
 //! one 24-token query (tokenize + forward + pool), one 128-token text, and a
 //! batch of the 8 reference sentences. Needs the model (`impedancegpt model
-//! fetch`). Threads: set RAYON_NUM_THREADS to compare (candle's matmul uses it).
+//! fetch`). Threads: set RAYON_NUM_THREADS to compare (the encoder's
+//! products share rayon's pool).
 //! The `cpu/` group times the same queries in CPU time of all the process's
 //! threads (from /proc, Linux only), which a busy shared machine disturbs far
 //! less than wall time.

@@ -1,4 +1,4 @@
-//! One retrieval query end to end — tokenize, embed with MiniLM in candle,
+//! One retrieval query end to end — tokenize, embed with MiniLM (rag::bert),
 //! exact search over the 40 scenarios, guardrail — as `retrieve --text` runs
 //! it after start-up; and the database load + index build (with the verified
 //! embedding cache) that start-up costs. Needs the model (`impedancegpt model

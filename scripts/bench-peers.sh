@@ -533,7 +533,7 @@ def report(work, out_md):
                   f"the {ret['descriptions']} descriptions of {Path(ret['corpus']).name}; "
                   f"sentence-transformers {ret['sentence_transformers']} (torch {ret['torch']}, "
                   f"{ret['torch_default_threads']} threads by default) + faiss-cpu "
-                  f"{ret['faiss']} IndexFlatL2 against our binary (candle); in-process figures "
+                  f"{ret['faiss']} IndexFlatL2 against our binary; in-process figures "
                   f"are medians over {ret['rounds']} alternating rounds × {ret['queries']} "
                   f"queries, whole-process figures medians of {ret['oneshot_runs']} runs. "
                   "Wall ms; CPU ms is user + sys of all threads.\n")

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Peer benchmark: the same queries through the Python stack the paper uses
 (sentence-transformers all-MiniLM-L6-v2 + faiss-cpu IndexFlatL2) and through
-our binary (candle), side by side, in one run. Prints a small table.
+our binary (its own BERT pass, rag::bert), side by side, in one run. Prints a small table.
 
 Run it through scripts/bench-peer-retrieval.sh (it makes the venv outside the
 repo and builds the release binary). Not run by CI.

@@ -4,7 +4,6 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    impedancegpt::rag::embed::fix_thread_count();
     let cli = match impedancegpt::cli::Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

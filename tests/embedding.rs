@@ -1,7 +1,9 @@
-//! The candle embedder against sentence-transformers' reference embeddings
+//! The embedder against sentence-transformers' reference embeddings
 //! (tests/fixtures/minilm_reference.json: 8 sentences, tolerance 1e-5 per
-//! component, token counts and leading token ids). Needs the model: it is
-//! resolved the normal way and a missing model fails with the fetch hint.
+//! component, token counts and leading token ids), and against candle's own
+//! BERT on the same weights for many more texts (long, short, batched).
+//! Needs the model: it is resolved the normal way and a missing model fails
+//! with the fetch hint.
 
 use assert_cmd::Command;
 use impedancegpt::rag::embed::{Embedder, EMBEDDING_DIM};
@@ -122,6 +124,76 @@ fn batch_equals_single() {
         );
     }
     assert!(embedder().embed_many(&[]).unwrap().is_empty());
+}
+
+/// candle-transformers' `BertModel` on the same files, pooled the
+/// sentence-transformers way: the reference our encoder (`rag::bert`) must
+/// equal, on texts from empty to truncated at 256 tokens.
+#[test]
+fn equals_candles_bert_on_many_texts() {
+    use candle_core::{DType, Device, Tensor};
+    use candle_nn::VarBuilder;
+    use candle_transformers::models::bert::{BertModel, Config};
+
+    let files = model::resolve(None).unwrap_or_else(|e| panic!("{e}"));
+    let config: Config = serde_json::from_slice(&std::fs::read(&files.config).unwrap()).unwrap();
+    // SAFETY: the verified model file is not written while the test runs.
+    let vb = unsafe {
+        VarBuilder::from_mmaped_safetensors(&[&files.safetensors], DType::F32, &Device::Cpu)
+    }
+    .unwrap();
+    let candle = BertModel::load(vb, &config).unwrap();
+
+    let long = "a person walks slowly past the second stand near the gate ".repeat(30);
+    let mut texts: Vec<String> = vec![
+        String::new(),
+        "gate".into(),
+        long,
+        "Two humans before the gate and three cylindrical stands after it, closely spaced.".into(),
+        "point x=\"41.2\" y=\"63.0\" alt=\"person\"".into(),
+        "  ÜNICODE — ünïcödé, 中文, emoji 🚁  ".into(),
+    ];
+    for i in 0..30 {
+        let words = [
+            "stand", "man", "walking", "tripod", "before", "after", "gate", "two", "none", "far",
+        ];
+        let n = 1 + (i * 7) % 40;
+        texts.push(
+            (0..n)
+                .map(|j| words[(i + j * 3) % words.len()])
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+    }
+    let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
+    let ours = embedder().embed_many(&refs).unwrap();
+    let mut worst = 0f32;
+    for (text, got) in refs.iter().zip(&ours) {
+        let ids = embedder().tokenize(text).unwrap();
+        let n = ids.len();
+        let ids_t = Tensor::from_vec(ids, (1, n), &Device::Cpu).unwrap();
+        let types = Tensor::zeros((1, n), DType::U32, &Device::Cpu).unwrap();
+        let mask = Tensor::ones((1, n), DType::U32, &Device::Cpu).unwrap();
+        let hidden = candle.forward(&ids_t, &types, Some(&mask)).unwrap();
+        let mean: Vec<f32> = hidden
+            .mean(1)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        let norm = mean.iter().map(|v| v * v).sum::<f32>().sqrt().max(1e-12);
+        let want: Vec<f32> = mean.iter().map(|v| v / norm).collect();
+        assert_eq!(got.tokens, n, "{text:.40}");
+        let diff = max_abs_diff(&got.vector, &want);
+        worst = worst.max(diff);
+        assert!(diff < TOLERANCE, "{text:.40}: max |ours - candle| {diff:e}");
+    }
+    assert!(
+        ours[2].tokens == 256,
+        "the long text is truncated at 256 tokens"
+    );
+    eprintln!("worst |ours - candle| over {} texts: {worst:e}", refs.len());
 }
 
 #[test]

@@ -1,18 +1,16 @@
-//! The sentence embedder: all-MiniLM-L6-v2 run by candle's BERT on the CPU in
-//! f32, as sentence-transformers runs it: WordPiece tokens (truncated at 256,
-//! the model's max_seq_length), the encoder with its attention mask, the mean
-//! of the token vectors over the mask, L2-normalised.
+//! The sentence embedder: all-MiniLM-L6-v2 on the CPU in f32, as
+//! sentence-transformers runs it: WordPiece tokens (truncated at 256, the
+//! model's max_seq_length), the encoder (`bert`, weights read from the
+//! safetensors file by candle) with its attention mask, the mean of the token
+//! vectors over the mask, L2-normalised.
 //!
 //! It owns loading the verified files `model` found and turning text into
 //! unit vectors. It must not find or check model files (that is `model`),
 //! know about scenarios, or print anything.
 
+use crate::rag::bert::{Batch, Config, Encoder, InputError};
 use crate::rag::model::ModelFiles;
 use candle_core::safetensors::MmapedSafetensors;
-use candle_core::{DType, Device, Shape, Tensor};
-use candle_nn::var_builder::SimpleBackend;
-use candle_nn::VarBuilder;
-use candle_transformers::models::bert::{BertModel, Config};
 use std::path::{Path, PathBuf};
 use tokenizers::{Encoding, Tokenizer, TruncationDirection, TruncationParams, TruncationStrategy};
 
@@ -28,36 +26,6 @@ const BATCH_SIZE: usize = 16;
 /// Most padded tokens per real token a batch may carry.
 const MAX_PADDING_RATIO: f64 = 1.25;
 
-/// The environment variable candle (and rayon) read for their thread count.
-const THREADS_ENV: &str = "RAYON_NUM_THREADS";
-/// The environment variable sizing candle's own pool for element-wise ops.
-const CANDLE_THREADS_ENV: &str = "CANDLE_NUM_THREADS";
-
-/// Fix the thread counts candle uses, once, before any thread starts (call
-/// it first thing in `main`); a value the user set is kept.
-///
-/// - Unless `RAYON_NUM_THREADS` is set, candle works out the count for its
-///   matrix products again on every product — on Linux by reading and
-///   parsing /proc/cpuinfo, 48 times per query. It is set to rayon's own
-///   default, the CPUs this process may use: rayon's pool keeps its size and
-///   candle asks nothing more.
-/// - `CANDLE_NUM_THREADS` is set to 1: candle's second pool, for element-wise
-///   ops, keeps its threads spinning between ops, on the same cores as
-///   rayon's workers doing the matrix products. A 24-row activation is too
-///   small to share out, and the spinning cost more than it saved (a
-///   200-line `retrieve --text-file`: 3.05 s → 1.82 s on 2 cores).
-pub fn fix_thread_count() {
-    if std::env::var_os(THREADS_ENV).is_none() {
-        if let Ok(n) = std::thread::available_parallelism() {
-            // Sound: called before any other thread exists.
-            std::env::set_var(THREADS_ENV, n.get().to_string());
-        }
-    }
-    if std::env::var_os(CANDLE_THREADS_ENV).is_none() {
-        std::env::set_var(CANDLE_THREADS_ENV, "1");
-    }
-}
-
 /// One text's embedding: a unit vector and the tokens it was made from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Embedding {
@@ -71,24 +39,20 @@ pub enum EmbedError {
     Tokenizer { path: PathBuf, message: String },
     #[error("cannot read model config {}: {message}", path.display())]
     Config { path: PathBuf, message: String },
-    #[error("cannot load model weights {}: {error}", path.display())]
-    Weights {
-        path: PathBuf,
-        error: candle_core::Error,
-    },
+    #[error("cannot load model weights {}: {message}", path.display())]
+    Weights { path: PathBuf, message: String },
     #[error("tokenizing failed: {0}")]
     Encode(String),
-    #[error("model forward pass failed: {0}")]
-    Forward(#[from] candle_core::Error),
+    #[error("model forward pass refused its input: {0}")]
+    Forward(#[from] InputError),
     #[error("the model produced a non-finite embedding")]
     NotFinite,
 }
 
 /// A loaded model and tokenizer. Cheap to share across threads (`&Embedder`).
 pub struct Embedder {
-    model: BertModel,
+    encoder: Encoder,
     tokenizer: Tokenizer,
-    device: Device,
 }
 
 // Batch runners share one embedder across threads.
@@ -102,26 +66,17 @@ impl Embedder {
     pub fn load(files: &ModelFiles) -> Result<Embedder, EmbedError> {
         let tokenizer = load_tokenizer(&files.tokenizer)?;
         let config = load_config(&files.config)?;
-        let device = Device::Cpu;
-        let weights_err = |error| EmbedError::Weights {
+        let weights_err = |message: String| EmbedError::Weights {
             path: files.safetensors.clone(),
-            error,
+            message,
         };
         // SAFETY: the file was verified by `model`; mapping it is sound as long as
         // nobody rewrites it in place while we load (the installer renames new
         // files in). The tensors are copied out; the map is dropped after load.
-        let st = unsafe { MmapedSafetensors::new(&files.safetensors) }.map_err(weights_err)?;
-        let vb = VarBuilder::from_backend(
-            Box::new(PretransposedLinears(st)),
-            DType::F32,
-            device.clone(),
-        );
-        let model = BertModel::load(vb, &config).map_err(weights_err)?;
-        Ok(Embedder {
-            model,
-            tokenizer,
-            device,
-        })
+        let st = unsafe { MmapedSafetensors::new(&files.safetensors) }
+            .map_err(|e| weights_err(e.to_string()))?;
+        let encoder = Encoder::load(&st, &config).map_err(weights_err)?;
+        Ok(Embedder { encoder, tokenizer })
     }
 
     /// The token ids the model sees for `text` ([CLS] … [SEP], truncated).
@@ -179,17 +134,19 @@ impl Embedder {
             type_ids[start..start + n].copy_from_slice(encoding.get_type_ids());
             mask[start..start + n].copy_from_slice(encoding.get_attention_mask());
         }
-        let shape = (rows, width);
-        let ids = Tensor::from_vec(ids, shape, &self.device)?;
-        let type_ids = Tensor::from_vec(type_ids, shape, &self.device)?;
-        let mask_t = Tensor::from_vec(mask.clone(), shape, &self.device)?;
-        // The pass runs on one of rayon's workers, so the matrix products'
-        // parallel parts are shared with a worker still spinning from the
-        // previous one, instead of this thread handing each of them to the
-        // pool and sleeping until it is done.
-        let hidden = rayon::scope(|_| self.model.forward(&ids, &type_ids, Some(&mask_t)))?;
-        let (_, _, dim) = hidden.dims3()?;
-        let hidden: Vec<f32> = hidden.flatten_all()?.to_vec1()?;
+        let input = Batch {
+            ids: &ids,
+            type_ids: &type_ids,
+            mask: &mask,
+            rows,
+            width,
+        };
+        // The pass runs on one of rayon's workers, so the parts of each
+        // product are shared with a worker still spinning from the previous
+        // one, instead of this thread handing each of them to the pool and
+        // sleeping until it is done.
+        let hidden = rayon::scope(|_| self.encoder.forward(&input))?;
+        let dim = self.encoder.hidden_size();
         (0..rows)
             .map(|row| {
                 let tokens = &hidden[row * width * dim..(row + 1) * width * dim];
@@ -201,89 +158,6 @@ impl Embedder {
                 })
             })
             .collect()
-    }
-}
-
-/// Serves the weights from the memory-mapped file, storing each encoder
-/// linear layer's `(out, in)` weight transposed: as a `(in, out)` row-major
-/// buffer seen through a `.t()` view. `Linear` multiplies by `weight.t()`,
-/// which is then contiguous, so gemm reads the weights in place instead of
-/// re-packing the whole matrix on every call (that packing was ~40% of a
-/// 24-token query). Values are unchanged: only their layout is.
-struct PretransposedLinears(MmapedSafetensors);
-
-impl PretransposedLinears {
-    fn load_transposed(&self, name: &str, dev: &Device) -> candle_core::Result<Tensor> {
-        let view = self.0.get(name)?;
-        let (out, inp) = match (DType::try_from(view.dtype())?, view.shape()) {
-            (DType::F32, &[out, inp]) => (out, inp),
-            _ => return self.0.load(name, dev),
-        };
-        let bytes = view.data();
-        if bytes.len() != out * inp * 4 {
-            candle_core::bail!("{name}: {} bytes for shape ({out}, {inp})", bytes.len());
-        }
-        let mut t = vec![0f32; out * inp];
-        transpose_le_f32(bytes, out, inp, &mut t);
-        Tensor::from_vec(t, (inp, out), dev)?.t()
-    }
-}
-
-/// Write the row-major `(rows, cols)` little-endian f32 matrix in `bytes`
-/// into `t` as its `(cols, rows)` transpose. Goes through a 16x16 tile on the
-/// stack so both sides are touched a cache line at a time (~1 ns an element).
-fn transpose_le_f32(bytes: &[u8], rows: usize, cols: usize, t: &mut [f32]) {
-    const B: usize = 16;
-    let mut tile = [[0f32; B]; B];
-    for r0 in (0..rows).step_by(B) {
-        let nr = (rows - r0).min(B);
-        for c0 in (0..cols).step_by(B) {
-            let nc = (cols - c0).min(B);
-            for (r, tile_row) in tile.iter_mut().enumerate().take(nr) {
-                let start = ((r0 + r) * cols + c0) * 4;
-                let src = bytes[start..start + nc * 4].chunks_exact(4);
-                for (v, b) in tile_row.iter_mut().zip(src) {
-                    *v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-                }
-            }
-            let out_rows = t[c0 * rows..].chunks_mut(rows).take(nc);
-            for (c, out_row) in out_rows.enumerate() {
-                for (d, tile_row) in out_row[r0..r0 + nr].iter_mut().zip(&tile) {
-                    *d = tile_row[c];
-                }
-            }
-        }
-    }
-}
-
-impl SimpleBackend for PretransposedLinears {
-    fn get(
-        &self,
-        s: Shape,
-        name: &str,
-        _: candle_nn::Init,
-        dtype: DType,
-        dev: &Device,
-    ) -> candle_core::Result<Tensor> {
-        let tensor = self.get_unchecked(name, dtype, dev)?;
-        if tensor.shape() != &s {
-            candle_core::bail!("{name}: shape {:?}, expected {s:?}", tensor.shape());
-        }
-        Ok(tensor)
-    }
-
-    fn get_unchecked(&self, name: &str, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
-        let linear = name.starts_with("encoder.") && name.ends_with(".weight");
-        let tensor = if linear {
-            self.load_transposed(name, dev)?
-        } else {
-            self.0.load(name, dev)?
-        };
-        tensor.to_dtype(dtype)
-    }
-
-    fn contains_tensor(&self, name: &str) -> bool {
-        self.0.get(name).is_ok()
     }
 }
 
@@ -404,20 +278,6 @@ mod tests {
         assert!(groups.iter().any(|g| g == &vec![2]), "{groups:?}");
         assert_eq!(batches(&[10; 40]).len(), 3);
         assert!(batches(&[]).is_empty());
-    }
-
-    #[test]
-    fn transpose_handles_partial_tiles() {
-        let (rows, cols) = (19, 35);
-        let values: Vec<f32> = (0..rows * cols).map(|v| v as f32 * 0.5 - 3.0).collect();
-        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let mut t = vec![f32::NAN; rows * cols];
-        transpose_le_f32(&bytes, rows, cols, &mut t);
-        for r in 0..rows {
-            for c in 0..cols {
-                assert_eq!(t[c * rows + r], values[r * cols + c], "({r}, {c})");
-            }
-        }
     }
 
     #[test]

@@ -1,8 +1,10 @@
 //! Retrieval-augmented generation half of the pipeline: the MiniLM embedder
-//! (`model` finds and verifies its files, `embed` runs it in candle), the
+//! (`model` finds and verifies its files, `bert` is the encoder's forward
+//! pass, `embed` tokenizes, runs it and pools), the
 //! scenario database (`db`), the nearest-neighbour search with guardrails
 //! (`retrieve`) and the typed result every command reports (`report`).
 
+pub mod bert;
 pub mod catalog;
 pub mod db;
 pub mod embed;
