@@ -418,6 +418,11 @@ pub mod tuning {
     /// A follower's detour plans round each circle grown by this (m): it
     /// passes a keep-out with a little room instead of grazing it.
     pub const DETOUR_SLACK_M: f64 = 0.05;
+    /// The line from a drone to its reference keeps this fraction of the
+    /// kind's safety clearance from every body (`safety::in_sight`): less
+    /// than the clearance, so a reference sliding along a keep-out is not
+    /// held back, enough that the drone cutting the corner does not touch.
+    pub const SIGHT_CLEARANCE_FRACTION: f64 = 0.5;
 
     // The gate passage (`gate`).
 

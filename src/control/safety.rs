@@ -3,7 +3,8 @@
 //! clearance), the geofence (arena shrunk by a margin; altitude below the
 //! ceiling) and a NaN guard that holds the last good target. Also the
 //! velocity-level fence guard that lets a reference slide along the fence
-//! and brakes it as it nears a side.
+//! and brakes it as it nears a side, and the sight line that keeps a
+//! reference where its drone can fly straight to it.
 //! Owns no state; it must not plan (it only ever moves a target the least it
 //! can to make it safe).
 
@@ -160,10 +161,84 @@ pub fn safe_target(
     p
 }
 
+/// The reference `to` drawn back along the line from the drone at `from`
+/// to the last point from which that line keeps `need_m` clear of every
+/// body (`Disc`: a body's centre and radius; `need_m` per body). A drone
+/// trails its reference by a tracking lag and flies roughly straight at it,
+/// so a reference that has gone round a post while its drone is still
+/// behind it has the drone cut the corner into the post; held in sight, the
+/// reference goes round at the drone's pace. A body the drone is already
+/// within `need_m` of, or that the line only nears at its ends, does not
+/// hold it back (the other stages take the drone away from it).
+pub fn in_sight(
+    from: Vector2<f64>,
+    to: Vector2<f64>,
+    bodies: impl IntoIterator<Item = (Disc, f64)>,
+) -> Vector2<f64> {
+    let d = to - from;
+    let dd = d.norm_squared();
+    if dd.is_nan() || dd <= 1e-12 {
+        return to;
+    }
+    let mut t_max = 1.0f64;
+    for (body, need_m) in bodies {
+        let reach = body.radius_m + need_m;
+        let w = from - body.centre_m;
+        if w.norm() <= reach {
+            continue;
+        }
+        let s = crate::geometry::segment_fraction(body.centre_m, from, to);
+        let nearest = (from + d * s - body.centre_m).norm();
+        let end = (to - body.centre_m).norm();
+        if nearest >= reach || s >= 1.0 || end <= nearest + 1e-12 {
+            continue;
+        }
+        // First t with |w + t d| = reach.
+        let b = w.dot(&d);
+        let disc = b * b - dd * (w.norm_squared() - reach * reach);
+        let t = (-b - disc.max(0.0).sqrt()) / dd;
+        t_max = t_max.min(t.max(0.0));
+    }
+    from + d * t_max
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn a_reference_round_a_post_is_held_where_its_drone_can_see_it() {
+        let post = || Disc {
+            centre_m: Vector2::new(0.0, 0.0),
+            radius_m: 0.05,
+        };
+        // The drone below-left of the post, its reference past it above-right:
+        // the straight line crosses the post.
+        let from = Vector2::new(-0.3, -0.3);
+        let to = Vector2::new(0.3, 0.3);
+        let held = in_sight(from, to, [(post(), 0.05)]);
+        let along = crate::geometry::segment_distance(post().centre_m, from, held);
+        assert!((along - 0.10).abs() < 1e-9, "{held:?}: {along}");
+        assert!((held - from).norm() < (to - from).norm());
+        // A line that passes wide of it is left alone, and so is one that
+        // only nears it at its far end.
+        let wide = Vector2::new(0.3, -0.6);
+        assert_eq!(in_sight(from, wide, [(post(), 0.05)]), wide);
+        let ends_near = Vector2::new(0.0, -0.09);
+        assert_eq!(in_sight(from, ends_near, [(post(), 0.05)]), ends_near);
+        // A drone already too close is not pinned to itself.
+        let close = Vector2::new(-0.07, 0.0);
+        assert_eq!(in_sight(close, to, [(post(), 0.05)]), to);
+        // The nearest of several bodies holds it.
+        let second = Disc {
+            centre_m: Vector2::new(-0.15, -0.1),
+            radius_m: 0.02,
+        };
+        let both = in_sight(from, to, [(post(), 0.05), (second, 0.05)]);
+        assert!((both - from).norm() < (held - from).norm());
+        assert_eq!(in_sight(from, from, [(post(), 0.05)]), from);
+    }
 
     fn arena() -> Arena {
         Arena {

@@ -8,6 +8,7 @@
 //! landing); this file owns the state, the set-up and the tick's order.
 
 use super::apf::{self, LeaderInput, LeaderPlanner};
+use super::config::tuning::SIGHT_CLEARANCE_FRACTION;
 use super::config::ControlConfig;
 use super::formation;
 use super::gate::GatePassage;
@@ -487,6 +488,16 @@ impl SwarmController {
                 if n > leash {
                     r.p = m + d * (leash / n);
                 }
+                // Where the drone can fly straight to it, not round a corner
+                // it would cut.
+                let bodies = inp.obstacles.iter().map(|o| {
+                    let body = Disc {
+                        centre_m: o.pos_m,
+                        radius_m: o.radius_m,
+                    };
+                    (body, SIGHT_CLEARANCE_FRACTION * cfg.clearance_m(o.kind))
+                });
+                r.p = safety::in_sight(m, r.p, bodies);
             }
         };
         pull(&mut self.leader, &inp.leader);
