@@ -468,7 +468,8 @@ impl SwarmController {
     }
 
     /// Keep every reference within `leash_m` of its measured drone (and,
-    /// near a person, draw it in toward the person's leash; see `leash_m`).
+    /// near a person, draw it in toward the person's leash; see `leash_m`),
+    /// and where the drone can fly straight to it (`safety::in_sight`).
     fn leash(&mut self, inp: &TickInput, dt: f64) {
         let cfg = self.cfg;
         let top = self.cruise_mps * cfg.follower_max_speed_mps / cfg.max_speed_mps;
