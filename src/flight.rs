@@ -40,14 +40,16 @@ impl Flight {
 }
 
 /// Where the simulated drones stand before take-off: the mission's start
-/// positions, each jittered by up to 2 cm for a non-zero `seed`.
+/// positions, each jittered by up to `START_JITTER_M` (2 cm) in x and y for
+/// a non-zero `seed`.
 pub fn jittered_starts(m: &Mission, seed: u64) -> Vec<Vector3<f64>> {
+    use crate::control::config::tuning::START_JITTER_M;
     let mut starts: Vec<Vector3<f64>> = m.start_positions().to_vec();
     if seed != 0 {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         for s in &mut starts {
-            s.x += rng.random_range(-0.02..0.02);
-            s.y += rng.random_range(-0.02..0.02);
+            s.x += rng.random_range(-START_JITTER_M..START_JITTER_M);
+            s.y += rng.random_range(-START_JITTER_M..START_JITTER_M);
         }
     }
     starts

@@ -448,6 +448,14 @@ pub mod tuning {
 
     // Clear ground (`placement`).
 
+    /// How far a drone may stand from its take-off spot in x and in y (m):
+    /// a Crazyflie set down by hand, and the simulator's start jitter
+    /// (`flight::jittered_starts`).
+    pub const START_JITTER_M: f64 = 0.02;
+    /// A follower's take-off spot keeps its clearance plus this (m): the
+    /// farthest the jitter can move it, so it still stands clear.
+    pub const TAKEOFF_TOLERANCE_M: f64 = START_JITTER_M * std::f64::consts::SQRT_2;
+
     /// Turning step of the ring (degrees) and the largest turn tried either way.
     pub const TURN_STEP_DEG: f64 = 5.0;
     pub const TURN_MAX_DEG: f64 = 180.0;

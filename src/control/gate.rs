@@ -111,21 +111,13 @@ impl GatePassage {
                 margin_m: margin,
             });
         }
-        let Some(along) = (b - a).try_normalize(1e-9) else {
+        let (Some(along), Some((centre, normal))) =
+            ((b - a).try_normalize(1e-9), crossing(gate, start, goal))
+        else {
             return Ok(None);
         };
-        let centre = (a + b) * 0.5;
-        let mut normal = Vector2::new(-along.y, along.x);
-        let travel = goal - start;
-        if normal.dot(&travel) < 0.0 {
-            normal = -normal;
-        }
-        // Only a gate that lies between the start and the goal is flown.
         let s_start = (start - centre).dot(&normal);
         let s_goal = (goal - centre).dot(&normal);
-        if !(s_start < 0.0 && s_goal > 0.0) {
-            return Ok(None);
-        }
         let extent = ring.iter().map(|o| o.norm()).fold(0.0, f64::max);
         let lateral = ring.iter().map(|o| o.dot(&along).abs()).fold(0.0, f64::max);
         let slack = margin + gate.post_radius;
@@ -375,7 +367,7 @@ impl GatePassage {
         }
         out.extend(ring.iter().zip(&self.folded).map(|(r, f)| {
             let folded = if self.column {
-                self.on_trail(leader, *f)
+                self.on_trail(leader, *f, *r)
             } else {
                 *f
             };
@@ -383,13 +375,32 @@ impl GatePassage {
         }));
     }
 
-    /// Offset `f` of the column block, laid along the leader's trail.
-    fn on_trail(&self, leader: Vector2<f64>, f: Vector2<f64>) -> Vector2<f64> {
+    /// Offset `f` of the column block, laid along the leader's trail. A row
+    /// farther back than the leader has flown yet (a gate close to the
+    /// start) waits at its place `ring_offset` in the ring round where the
+    /// leader started — clear ground — and moves onto the trail's end as the
+    /// trail reaches back to it (blended over the ring's radius, so the slot
+    /// moves smoothly), instead of standing on the straight line back, which
+    /// may leave the arena or end in a corner the drone is then trapped in.
+    fn on_trail(
+        &self,
+        leader: Vector2<f64>,
+        f: Vector2<f64>,
+        ring_offset: Vector2<f64>,
+    ) -> Vector2<f64> {
         let back = -f.dot(&self.normal);
         let lane = f.dot(&self.along);
-        match self.trail.behind(leader, back, self.normal) {
-            Some((p, dir)) => p + perp(dir) * (self.lane_sign * lane) - leader,
-            None => f,
+        let Some((p, dir)) = self.trail.behind(leader, back, self.normal) else {
+            return f;
+        };
+        let lane_offset = perp(dir) * (self.lane_sign * lane);
+        let past_m = back - self.trail.length_m(leader);
+        match self.trail.oldest() {
+            Some(start) if past_m > 0.0 => {
+                let w = (past_m / ring_offset.norm().max(1e-9)).min(1.0);
+                (start + lane_offset) * (1.0 - w) + (start + ring_offset) * w - leader
+            }
+            _ => p + lane_offset - leader,
         }
     }
 
@@ -402,6 +413,27 @@ impl GatePassage {
     pub fn along(&self) -> Vector2<f64> {
         self.along
     }
+}
+
+/// The gate's centre and its unit normal from the start's side to the
+/// goal's, when the gate lies between `start` and `goal` (the only gate a
+/// swarm flies through); None otherwise, or for posts on top of each other.
+pub fn crossing(
+    gate: &Gate,
+    start: Vector2<f64>,
+    goal: Vector2<f64>,
+) -> Option<(Vector2<f64>, Vector2<f64>)> {
+    let a = Vector2::new(gate.posts[0][0], gate.posts[0][1]);
+    let b = Vector2::new(gate.posts[1][0], gate.posts[1][1]);
+    let along = (b - a).try_normalize(1e-9)?;
+    let centre = (a + b) * 0.5;
+    let mut normal = Vector2::new(-along.y, along.x);
+    if normal.dot(&(goal - start)) < 0.0 {
+        normal = -normal;
+    }
+    let s_start = (start - centre).dot(&normal);
+    let s_goal = (goal - centre).dot(&normal);
+    (s_start < 0.0 && s_goal > 0.0).then_some((centre, normal))
 }
 
 /// The widest free stretch across the opening (m, within `half_width_m` of

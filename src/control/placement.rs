@@ -17,7 +17,8 @@
 //! as the leader moves off. Pure.
 
 use super::config::tuning::{
-    SHRINK_STEPS, SPOT_MAX_SPACINGS, SPOT_STEP_FRAC, TURN_MAX_DEG, TURN_STEP_DEG,
+    SHRINK_STEPS, SPOT_MAX_SPACINGS, SPOT_STEP_FRAC, TAKEOFF_TOLERANCE_M, TURN_MAX_DEG,
+    TURN_STEP_DEG,
 };
 use super::config::ControlConfig;
 use super::safety::Fence;
@@ -58,6 +59,11 @@ pub struct Ground<'a> {
     /// Per obstacle: how an error names it (`obstacles[2]`, `gate post 1`).
     pub names: &'a [String],
     pub fence: &'a Fence,
+    /// The gate the swarm must fly through, as its centre and unit normal
+    /// toward the goal (`gate::crossing`): a follower moved off its slot
+    /// takes off on the start's side of its line, not beyond it, where it
+    /// could not cross between the posts.
+    pub gate: Option<(Vector2<f64>, Vector2<f64>)>,
 }
 
 /// The ground is not clear.
@@ -123,12 +129,13 @@ pub fn min_scale(c: f64) -> f64 {
 }
 
 /// The worst obstacle for a point: (deficit m, obstacle index, clearance m);
-/// deficit ≤ 0 when clear of all.
+/// deficit ≤ 0 when clear of all, by `slack_m` more than the kind needs.
 fn worst(
     cfg: &ControlConfig,
     p: Vector2<f64>,
     obstacles: &[ObstacleView],
     only: impl Fn(usize) -> bool,
+    slack_m: f64,
 ) -> Option<(f64, usize, f64)> {
     obstacles
         .iter()
@@ -136,7 +143,7 @@ fn worst(
         .filter(|(i, _)| only(*i))
         .map(|(i, o)| {
             let clear = (p - o.pos_m).norm() - o.radius_m;
-            (ground_clearance_m(cfg, o.kind) - clear, i, clear)
+            (ground_clearance_m(cfg, o.kind) + slack_m - clear, i, clear)
         })
         .max_by(|a, b| a.0.total_cmp(&b.0))
 }
@@ -171,6 +178,7 @@ pub fn place(
         p,
         obstacles,
         only(fixed_only),
+        0.0,
     ) {
         Some((deficit, i, clear)) if deficit > 0.0 => {
             let kind = obstacles.get(i).map_or(ObstacleKind::Hard, |o| o.kind);
@@ -191,10 +199,13 @@ pub fn place(
     if ring.is_empty() {
         return Ok(Placement::AS_IS);
     }
-    // How well a candidate fits around one point (see `Fit`).
+    // How well a candidate fits around one point (see `Fit`); at the start
+    // (`fixed_only` false) the take-off spots keep `TAKEOFF_TOLERANCE_M`
+    // more, for a drone set down off its spot.
     let fit = |pl: &Placement, at: Vector2<f64>, fixed_only: bool| {
+        let slack = if fixed_only { 0.0 } else { TAKEOFF_TOLERANCE_M };
         let clear = |p: &Vector2<f64>| {
-            worst(cfg, *p, obstacles, only(fixed_only)).is_none_or(|w| w.0 <= 0.0)
+            worst(cfg, *p, obstacles, only(fixed_only), slack).is_none_or(|w| w.0 <= 0.0)
         };
         let slots: Vec<Vector2<f64>> = pl.apply(ring).iter().map(|o| at + o).collect();
         if slots.iter().all(|p| inside(ground.fence, *p) && clear(p)) {
@@ -271,7 +282,16 @@ pub fn place(
     let worst_slot = ring
         .iter()
         .enumerate()
-        .filter_map(|(k, o)| worst(cfg, ground.start_m + o, obstacles, |_| true).map(|w| (k, w)))
+        .filter_map(|(k, o)| {
+            worst(
+                cfg,
+                ground.start_m + o,
+                obstacles,
+                |_| true,
+                TAKEOFF_TOLERANCE_M,
+            )
+            .map(|w| (k, w))
+        })
         .max_by(|a, b| a.1 .0.total_cmp(&b.1 .0));
     let (follower, (_, i, clear)) = worst_slot.unwrap_or((0, (0.0, 0, f64::INFINITY)));
     let kind = obstacles.get(i).map_or(ObstacleKind::Hard, |o| o.kind);
@@ -283,14 +303,15 @@ pub fn place(
         obstacle: name(i),
         kind,
         clear_m: clear,
-        need_m: ground_clearance_m(cfg, kind),
+        need_m: ground_clearance_m(cfg, kind) + TAKEOFF_TOLERANCE_M,
         min_separation_m: lo * separation_m,
     })
 }
 
 /// Where each follower takes off, given its slot offsets `ring` (placed)
-/// around the start: at its slot where that lies inside the fence; otherwise
-/// at the nearest spot inside it that is clear of every obstacle and at
+/// around the start: at its slot where that lies inside the fence (and
+/// before the gate's line); otherwise at the nearest spot inside it, before
+/// the gate's line, that is clear of every obstacle and at
 /// least `spacing_m` from the leader and every other follower's spot,
 /// searched on circles around the fenced slot. Deterministic; O(N·M) for M
 /// displaced followers.
@@ -302,9 +323,13 @@ pub fn takeoff_spots(
 ) -> Result<Vec<Vector2<f64>>, GroundError> {
     let start = ground.start_m;
     let slots: Vec<Vector2<f64>> = ring.iter().map(|o| start + o).collect();
-    let displaced: Vec<usize> = (0..slots.len())
-        .filter(|&k| !inside(ground.fence, slots[k]))
-        .collect();
+    let before_gate = |p: Vector2<f64>| {
+        ground
+            .gate
+            .is_none_or(|(centre, normal)| (p - centre).dot(&normal) < 0.0)
+    };
+    let stays = |k: usize| inside(ground.fence, slots[k]) && before_gate(slots[k]);
+    let displaced: Vec<usize> = (0..slots.len()).filter(|&k| !stays(k)).collect();
     let mut spots = slots.clone();
     if displaced.is_empty() {
         return Ok(spots);
@@ -312,22 +337,22 @@ pub fn takeoff_spots(
     // The spots that stay (the leader and the slots inside the fence), then
     // each displaced follower's spot as it is chosen, nearest slot first.
     let mut taken: Vec<Vector2<f64>> = std::iter::once(start)
-        .chain(
-            (0..slots.len())
-                .filter(|k| inside(ground.fence, slots[*k]))
-                .map(|k| slots[k]),
-        )
+        .chain((0..slots.len()).filter(|&k| stays(k)).map(|k| slots[k]))
         .collect();
     let mut order = displaced;
     let cut = |k: &usize| (ground.fence.clamp(slots[*k]) - slots[*k]).norm();
     order.sort_by(|a, b| cut(a).total_cmp(&cut(b)).then(a.cmp(b)));
     let step = SPOT_STEP_FRAC * spacing_m;
-    let clear =
-        |p: Vector2<f64>| worst(cfg, p, ground.obstacles, |_| true).is_none_or(|w| w.0 <= 0.0);
+    let clear = |p: Vector2<f64>| {
+        worst(cfg, p, ground.obstacles, |_| true, TAKEOFF_TOLERANCE_M).is_none_or(|w| w.0 <= 0.0)
+    };
     for k in order {
         let centre = ground.fence.clamp(slots[k]);
         let free = |p: Vector2<f64>, taken: &[Vector2<f64>]| {
-            inside(ground.fence, p) && clear(p) && taken.iter().all(|q| (p - q).norm() >= spacing_m)
+            inside(ground.fence, p)
+                && clear(p)
+                && before_gate(p)
+                && taken.iter().all(|q| (p - q).norm() >= spacing_m)
         };
         let rings = (SPOT_MAX_SPACINGS as f64 / SPOT_STEP_FRAC) as usize;
         let found = (0..=rings).find_map(|j| {
@@ -420,6 +445,7 @@ mod tests {
             fixed: &fixed,
             names: &names,
             fence: &f,
+            gate: None,
         };
         let mut ring = Vec::new();
         formation::slot_offsets(n, c, &mut ring);
@@ -524,6 +550,7 @@ mod tests {
             fixed: &[true],
             names: &["obstacles[0]".to_string()],
             fence: &f,
+            gate: None,
         };
         let mut ring = Vec::new();
         formation::slot_offsets(100, 0.35, &mut ring);
@@ -555,6 +582,61 @@ mod tests {
         }
     }
 
+    /// A swarm starting by a wall with a gate just ahead: the followers the
+    /// wall cuts off take off before the gate's line, never past it.
+    #[test]
+    fn followers_cut_off_by_a_wall_take_off_before_the_gate() {
+        let cfg = ControlConfig::default();
+        let arena = Arena {
+            min: [-2.0, -1.0],
+            max: [2.0, 1.0],
+            ceiling: 2.5,
+        };
+        let f = Fence::new(&arena, 0.1, 0.3, 1.0);
+        // A gate 0.9 m ahead of the start, its line across the room.
+        let (centre, normal) = (Vector2::new(-0.6, 0.0), Vector2::new(1.0, 0.0));
+        let posts = [
+            ObstacleView::new(
+                Vector2::new(-0.6, 0.5),
+                Vector2::zeros(),
+                0.05,
+                ObstacleKind::Hard,
+            ),
+            ObstacleView::new(
+                Vector2::new(-0.6, -0.5),
+                Vector2::zeros(),
+                0.05,
+                ObstacleKind::Hard,
+            ),
+        ];
+        let names = ["gate post 1".to_string(), "gate post 2".to_string()];
+        let mut ring = Vec::new();
+        formation::slot_offsets(8, 0.7, &mut ring);
+        for gate in [None, Some((centre, normal))] {
+            let g = Ground {
+                start_m: Vector2::new(-1.5, -0.6),
+                goal_m: Vector2::new(1.5, 0.5),
+                obstacles: &posts,
+                fixed: &[true, true],
+                names: &names,
+                fence: &f,
+                gate,
+            };
+            let spots = takeoff_spots(&cfg, &g, &ring, 0.3).unwrap();
+            let past = spots
+                .iter()
+                .filter(|s| (*s - centre).dot(&normal) >= 0.0)
+                .count();
+            match gate {
+                // Without the gate some spots land past its line here (the
+                // case this guards against is real) …
+                None => assert!(past > 0, "{spots:?}"),
+                // … with it none does.
+                Some(_) => assert_eq!(past, 0, "{spots:?}"),
+            }
+        }
+    }
+
     /// A start in a room too small for the swarm is refused, naming a follower.
     #[test]
     fn a_swarm_too_large_for_the_room_is_refused() {
@@ -567,6 +649,7 @@ mod tests {
             fixed: &[],
             names: &[],
             fence: &f,
+            gate: None,
         };
         let mut ring = Vec::new();
         formation::slot_offsets(1000, 0.6, &mut ring);

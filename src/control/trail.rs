@@ -100,6 +100,19 @@ impl Trail {
 }
 
 impl Trail {
+    /// The oldest breadcrumb: where the recorded path begins.
+    pub fn oldest(&self) -> Option<Vector2<f64>> {
+        self.points.front().copied()
+    }
+
+    /// Length of the path from `leader` back to the oldest breadcrumb (m;
+    /// 0 before the first record).
+    pub fn length_m(&self, leader: Vector2<f64>) -> f64 {
+        self.points
+            .back()
+            .map_or(0.0, |newest| (leader - newest).norm() + self.total_m)
+    }
+
     /// The point of the path nearest to `p` (m away), and the point
     /// `ahead_m` further along it toward the newest breadcrumb (clamped
     /// there). None with fewer than two breadcrumbs.
@@ -155,6 +168,9 @@ mod tests {
         // Past the oldest point: straight back along the way in.
         let (p, _) = t.behind(leader, 2.5, Vector2::x()).unwrap();
         assert!((p - Vector2::new(-0.5, 0.0)).norm() < 1e-9, "{p:?}");
+        assert!((t.length_m(leader) - 2.0).abs() < 1e-9);
+        assert_eq!(t.oldest(), Some(Vector2::zeros()));
+        assert_eq!(Trail::new(1.0).length_m(leader), 0.0);
     }
 
     #[test]

@@ -293,6 +293,10 @@ impl Mission {
             fixed: &fixed,
             names: &names,
             fence: &fence,
+            gate: scene
+                .gate
+                .as_ref()
+                .and_then(|g| crate::control::gate::crossing(g, v2(scene.start), v2(scene.goal))),
         })?;
         if let Some(g) = &scene.gate {
             at_start.truncate(scene.obstacles.len());
