@@ -3,5 +3,7 @@
 # sha256-checked; a no-op when it is already there), then run the suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# One build on a fresh machine: no incremental caches (about 1 GB of disk).
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
 cargo run --quiet -- model fetch
 cargo test --all-targets --no-fail-fast
