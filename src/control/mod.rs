@@ -94,7 +94,14 @@
 //!    the other references' gap discs, geofence (arena − margin, ceiling −
 //!    margin; the velocity toward a side is at most `fence_brake_per_s` ×
 //!    the distance to it, so references slow down before the fence), and
-//!    no NaN: a non-finite result holds the last good target.
+//!    no NaN: a non-finite result holds the last good target. Then the
+//!    drones' own paths (`swarm::separation::keep_paths_apart`): where two
+//!    drones flying straight to their references would come within
+//!    `min_drone_gap_floor_m` of each other (their references apart, the
+//!    drones trailing them through each other), the reference of the one
+//!    that gives way, else the other's, else both, is drawn back toward its
+//!    drone, at most at the safety speed and never within the floor of
+//!    another reference.
 //! 9. **Onboard integral compensation** (only for a fleet whose drones have
 //!    a horizontal position integral: the simulator's DSL PID; see
 //!    [`OnboardIntegral`](crate::setpoint::OnboardIntegral), set with

@@ -202,6 +202,53 @@ pub fn in_sight(
     from + d * t_max
 }
 
+/// The closest two drones come while each flies straight from where it is
+/// (`from_*`) to its reference (`to_*`), both at a steady pace over the
+/// same time (a tracking lag): the distance from the origin to the segment
+/// their relative position sweeps.
+pub fn closest_approach_m(
+    from_a: Vector2<f64>,
+    to_a: Vector2<f64>,
+    from_b: Vector2<f64>,
+    to_b: Vector2<f64>,
+) -> f64 {
+    crate::geometry::segment_distance(Vector2::zeros(), from_a - from_b, to_a - to_b)
+}
+
+/// How much of drone a's lead (its reference `to_a` less its position
+/// `from_a`) it may keep, as the largest fraction in [0, 1], so that it and
+/// drone b (`from_b` to `to_b`) come no nearer than `need_m` — or, already
+/// nearer, no nearer than they are. None when not even a drone a that holds
+/// still is enough (b flies at it). Two references kept apart can still
+/// send their drones, which trail them, through each other (trading sides
+/// while one turns back): this keeps the drones' own paths apart.
+pub fn lead_kept(
+    from_a: Vector2<f64>,
+    to_a: Vector2<f64>,
+    from_b: Vector2<f64>,
+    to_b: Vector2<f64>,
+    need_m: f64,
+) -> Option<f64> {
+    let need = need_m.min((from_a - from_b).norm() - 1e-9);
+    let closest = |s: f64| closest_approach_m(from_a, from_a + (to_a - from_a) * s, from_b, to_b);
+    if !(closest(1.0) < need) {
+        return Some(1.0);
+    }
+    if closest(0.0) < need {
+        return None;
+    }
+    let (mut ok, mut bad) = (0.0, 1.0);
+    for _ in 0..20 {
+        let mid = 0.5 * (ok + bad);
+        if closest(mid) < need {
+            bad = mid;
+        } else {
+            ok = mid;
+        }
+    }
+    Some(ok)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -291,5 +338,26 @@ mod tests {
                 prop_assert!((p - prev).norm() <= 1.5 / 48.0 + 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn two_drones_trading_sides_keep_their_paths_apart() {
+        // b holds still; a's reference lies beyond b: a flying there would
+        // pass through b.
+        let (a, b) = (Vector2::new(0.0, 0.0), Vector2::new(0.5, 0.02));
+        let to_a = Vector2::new(1.0, 0.0);
+        assert!(closest_approach_m(a, to_a, b, b) < 0.05);
+        let s = lead_kept(a, to_a, b, b, 0.17).unwrap();
+        let held = a + (to_a - a) * s;
+        assert!((closest_approach_m(a, held, b, b) - 0.17).abs() < 1e-4);
+        assert!(s > 0.3 && s < 0.36, "{s}");
+        // Side by side at the same pace (a column, a ring): nothing held.
+        let step = Vector2::new(0.3, 0.0);
+        assert_eq!(lead_kept(a, a + step, b, b + step, 0.17), Some(1.0));
+        // Moving apart, though already near: nothing held.
+        let near = Vector2::new(0.1, 0.0);
+        assert_eq!(lead_kept(a, a - step, near, near, 0.17), Some(1.0));
+        // b flies at a holding still: a cannot help it alone.
+        assert_eq!(lead_kept(a, a, b, a, 0.17), None);
     }
 }

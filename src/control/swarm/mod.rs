@@ -85,6 +85,11 @@ pub struct SwarmController {
     followers: Vec<Ref>,
     links: Vec<LinkState>,
     deflections: Vec<Deflection>,
+    /// Scratch for `separation::keep_paths_apart`: the drones' measured
+    /// positions [leader, followers…], their grid and the pairs near.
+    body_pts: Vec<Vector2<f64>>,
+    body_grid: Grid,
+    body_pairs: Vec<(usize, usize)>,
     planner: LeaderPlanner,
     prev_goal_m: Option<Vector2<f64>>,
     started: bool,
@@ -184,6 +189,9 @@ impl SwarmController {
                 .collect(),
             links: vec![LinkState::default(); followers],
             deflections: vec![Deflection::default(); followers],
+            body_pts: Vec::with_capacity(followers + 1),
+            body_grid: Grid::new(),
+            body_pairs: Vec::new(),
             staged: Vec::with_capacity(followers),
             drone_pts: Vec::with_capacity(followers + 1),
             ring: slots.clone(),
@@ -419,6 +427,7 @@ impl SwarmController {
         for (r, s) in self.followers.iter_mut().zip(self.staged.drain(..)) {
             *r = s;
         }
+        self.keep_paths_apart(dt);
         self.compensate(inp, &fence);
         self.write(out, &fence, inp.t_s, true);
         self.views = views;

@@ -114,6 +114,139 @@ impl SwarmController {
     }
 }
 
+impl SwarmController {
+    /// The drones' own paths apart over the next tracking lag, after every
+    /// reference has moved (`safety::lead_kept`): the references keep
+    /// their discs apart, but the drones trail them, and two drones trading
+    /// sides (a follower going round its leader as the leader turns back)
+    /// can be sent through each other. Of two drones whose straight paths
+    /// to their references would come nearer than `min_drone_gap_floor_m`,
+    /// the one that gives way (a follower to its leader, by the lags as for
+    /// the discs, else the later one) has its reference drawn back toward
+    /// it, just enough; where that cannot part them, or would bring its
+    /// reference within the floor of another, the other's is drawn back
+    /// instead, or both (the one giving way held where its drone is);
+    /// where none of these can, the references' own discs stand.
+    pub(super) fn keep_paths_apart(&mut self, dt: f64) {
+        let n = self.followers.len() + 1;
+        let need = self.cfg.min_drone_gap_floor_m;
+        self.body_pts.clear();
+        let mut lead = 0.0f64;
+        for i in 0..n {
+            let r = if i == 0 {
+                self.leader.p
+            } else {
+                self.followers[i - 1].p
+            };
+            let m = self.last_meas.get(i).copied().flatten().unwrap_or(r);
+            lead = lead.max((r - m).norm());
+            self.body_pts.push(m);
+        }
+        let reach = need + 2.0 * lead;
+        if !(reach.is_finite() && reach > 0.0) {
+            return;
+        }
+        self.body_grid.rebuild(&self.body_pts, reach);
+        let mut pairs = std::mem::take(&mut self.body_pairs);
+        pairs.clear();
+        self.body_grid
+            .for_each_pair_within(&self.body_pts, reach, |a, b, _| pairs.push((a, b)));
+        let yield_lag_m = YIELD_LAG_FRAC * self.params.separation;
+        for &(a, b) in &pairs {
+            let (give, keep) = if a == 0 {
+                (b, a)
+            } else if gives_way(&self.row_lag_m, yield_lag_m, a - 1, b - 1) {
+                (a, b)
+            } else {
+                (b, a)
+            };
+            // The one that gives way draws its reference back; if that is
+            // not enough, or would bring the two references nearer than the
+            // floor (the setpoint guard's distance and a little), the other
+            // does; failing that both (the one giving way holds still); if
+            // none of these can, the reference stages' discs stand.
+            let (mg, mk) = (self.body_pts[give], self.body_pts[keep]);
+            let (rg, rk) = (self.ref_p(give), self.ref_p(keep));
+            if safety::lead_kept(mg, rg, mk, rk, need) == Some(1.0) {
+                continue;
+            }
+            // Each drawn back no faster than the safety stage lets a
+            // reference move (from where it was last tick), so the setpoints
+            // never jump: a crossing seen a tracking lag ahead is parted over
+            // a few ticks.
+            let (g, k) = (self.within_step(give, dt), self.within_step(keep, dt));
+            let tries = [
+                safety::lead_kept(mg, rg, mk, rk, need).map(|s| (g(mg + (rg - mg) * s), rk)),
+                safety::lead_kept(mk, rk, mg, rg, need).map(|s| (rg, k(mk + (rk - mk) * s))),
+                safety::lead_kept(mk, rk, mg, mg, need).map(|s| (g(mg), k(mk + (rk - mk) * s))),
+            ];
+            if let Some((pg, pk)) = tries.into_iter().flatten().find(|(pg, pk)| {
+                (pg - pk).norm() >= need
+                    && self.refs_clear_of(*pg, give, keep, need, reach)
+                    && self.refs_clear_of(*pk, keep, give, need, reach)
+            }) {
+                self.move_ref(give, pg, dt);
+                self.move_ref(keep, pk, dt);
+            }
+        }
+        self.body_pairs = pairs;
+    }
+
+    /// True when `p` keeps `floor_m` from every reference but those of
+    /// `me` and `pair` (the references near: their drones within `reach_m`
+    /// of `p`).
+    fn refs_clear_of(
+        &self,
+        p: Vector2<f64>,
+        me: usize,
+        pair: usize,
+        floor_m: f64,
+        reach_m: f64,
+    ) -> bool {
+        let mut clear = true;
+        self.body_grid
+            .for_each_within(&self.body_pts, p, reach_m, |j, _| {
+                if j != me && j != pair && (self.ref_p(j) - p).norm() < floor_m {
+                    clear = false;
+                }
+            });
+        clear
+    }
+
+    /// Where reference `i` may be moved to on its way to a point: no
+    /// further from where it was last tick than `safety_speed_mps` × `dt`.
+    fn within_step(&self, i: usize, dt: f64) -> impl Fn(Vector2<f64>) -> Vector2<f64> {
+        let r = if i == 0 {
+            self.leader
+        } else {
+            self.followers[i - 1]
+        };
+        let before = r.p - r.v * dt;
+        let max_m = self.cfg.safety_speed_mps * dt;
+        move |to: Vector2<f64>| before + cap_norm(to - before, max_m)
+    }
+
+    /// Reference `i` (0 = leader) now.
+    fn ref_p(&self, i: usize) -> Vector2<f64> {
+        if i == 0 {
+            self.leader.p
+        } else {
+            self.followers[i - 1].p
+        }
+    }
+
+    /// Put reference `i` at `p`, its velocity changed by the move.
+    fn move_ref(&mut self, i: usize, p: Vector2<f64>, dt: f64) {
+        let r = if i == 0 {
+            &mut self.leader
+        } else {
+            &mut self.followers[i - 1]
+        };
+        r.v += (p - r.p) / dt;
+        r.p = p;
+    }
+}
+
 /// Follower `j` gives way to follower `me` (both 0-based): it lags its
 /// place by `yield_lag_m` less than `me` does (by the lags in `lags_m`).
 fn gives_way(lags_m: &[f64], yield_lag_m: f64, j: usize, me: usize) -> bool {

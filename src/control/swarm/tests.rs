@@ -499,3 +499,61 @@ fn near_a_person_a_reference_leads_its_drone_by_at_most_the_cap_times_the_lag() 
         "{near} vs {want}"
     );
 }
+
+/// Two drones whose references are driven straight through each other
+/// (nearly head-on, 0.5 m/s each), the drones trailing them by the tracking
+/// lag; with or without `keep_paths_apart`. Returns the drones' closest
+/// approach and the references' largest step per tick.
+fn trade_sides(part: bool) -> (f64, f64) {
+    let cfg = ControlConfig::default();
+    let mut ctl = SwarmController::new(HARD, 1, cfg, Vector2::zeros(), 1.0).unwrap();
+    let dt = 1.0 / 48.0;
+    let mut m = [Vector2::new(-0.4, 0.0), Vector2::new(0.4, -0.05)];
+    let v = [Vector2::new(0.5, 0.0), Vector2::new(-0.5, 0.0)];
+    ctl.leader.p = m[0];
+    ctl.followers[0].p = m[1];
+    let (mut closest, mut step) = (f64::INFINITY, 0.0f64);
+    for _ in 0..(3.0 / dt) as usize {
+        let before = [ctl.leader.p, ctl.followers[0].p];
+        ctl.leader = Ref {
+            p: before[0] + v[0] * dt,
+            v: v[0],
+        };
+        ctl.followers[0] = Ref {
+            p: before[1] + v[1] * dt,
+            v: v[1],
+        };
+        ctl.last_meas = vec![Some(m[0]), Some(m[1])];
+        if part {
+            ctl.keep_paths_apart(dt);
+        }
+        let r = [ctl.leader.p, ctl.followers[0].p];
+        for k in 0..2 {
+            step = step.max((r[k] - before[k]).norm());
+            m[k] += (r[k] - m[k]) * (dt / cfg.tracking_lag_s);
+        }
+        closest = closest.min((m[0] - m[1]).norm());
+    }
+    (closest, step)
+}
+
+#[test]
+fn drones_trading_sides_are_not_sent_through_each_other() {
+    let cfg = ControlConfig::default();
+    let (crashed, _) = trade_sides(false);
+    assert!(crashed < 0.1, "{crashed}");
+    let (closest, step) = trade_sides(true);
+    assert!(closest >= 0.15, "{closest}");
+    assert!(step <= cfg.safety_speed_mps / 48.0 + 1e-9, "{step}");
+
+    // Side by side at the same pace (a ring in cruise): nothing moves.
+    let m0 = Vector2::zeros();
+    let mut ctl = SwarmController::new(HARD, 1, cfg, Vector2::zeros(), 1.0).unwrap();
+    let lead = Vector2::new(0.3, 0.0);
+    ctl.last_meas = vec![Some(m0), Some(Vector2::new(0.0, 0.4))];
+    ctl.leader.p = m0 + lead;
+    ctl.followers[0].p = Vector2::new(0.0, 0.4) + lead;
+    let before = (ctl.leader, ctl.followers[0]);
+    ctl.keep_paths_apart(1.0 / 48.0);
+    assert_eq!((ctl.leader, ctl.followers[0]), before);
+}
