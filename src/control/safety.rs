@@ -231,7 +231,8 @@ pub fn lead_kept(
 ) -> Option<f64> {
     let need = need_m.min((from_a - from_b).norm() - 1e-9);
     let closest = |s: f64| closest_approach_m(from_a, from_a + (to_a - from_a) * s, from_b, to_b);
-    if !(closest(1.0) < need) {
+    let whole = closest(1.0);
+    if whole >= need || whole.is_nan() {
         return Some(1.0);
     }
     if closest(0.0) < need {
