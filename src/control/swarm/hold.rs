@@ -27,11 +27,7 @@ impl SwarmController {
         let n = self.followers.len() + 1;
         self.hold_pts.clear();
         for i in 0..n {
-            let r = if i == 0 {
-                self.leader.p
-            } else {
-                self.followers[i - 1].p
-            };
+            let r = self.drone_ref(i).p;
             let pull = self.onboard_i.get(i).copied().unwrap_or_default() * ratio;
             self.gather(inp.obstacles, r);
             let safe = |to: Vector2<f64>, discs: &[Disc]| {
@@ -86,11 +82,7 @@ impl SwarmController {
         self.setpoints.resize(n, Vector2::zeros());
         let mut pulled = false;
         for i in 0..n {
-            let r = if i == 0 {
-                self.leader
-            } else {
-                self.followers[i - 1]
-            };
+            let r = self.drone_ref(i);
             let pull = self.onboard_i.get(i).copied().unwrap_or_default() * ratio;
             if pull.norm() < 1e-9 {
                 self.setpoints[i] = r.p;

@@ -358,6 +358,23 @@ impl SwarmController {
         self.planner.stalls()
     }
 
+    /// Drone `i`'s reference, [leader, followers…] (0 = the leader).
+    fn drone_ref(&self, i: usize) -> Ref {
+        if i == 0 {
+            self.leader
+        } else {
+            self.followers[i - 1]
+        }
+    }
+
+    fn drone_ref_mut(&mut self, i: usize) -> &mut Ref {
+        if i == 0 {
+            &mut self.leader
+        } else {
+            &mut self.followers[i - 1]
+        }
+    }
+
     /// What every tick starts with: the geofence of this arena, dt, and
     /// whether dt and the time are usable (finite, 0 < dt ≤ 1 s).
     fn begin_tick(&self, inp: &TickInput) -> (Fence, f64, bool) {

@@ -133,11 +133,7 @@ impl SwarmController {
         self.body_pts.clear();
         let mut lead = 0.0f64;
         for i in 0..n {
-            let r = if i == 0 {
-                self.leader.p
-            } else {
-                self.followers[i - 1].p
-            };
+            let r = self.drone_ref(i).p;
             let m = self.last_meas.get(i).copied().flatten().unwrap_or(r);
             lead = lead.max((r - m).norm());
             self.body_pts.push(m);
@@ -166,8 +162,9 @@ impl SwarmController {
             // does; failing that both (the one giving way holds still); if
             // none of these can, the reference stages' discs stand.
             let (mg, mk) = (self.body_pts[give], self.body_pts[keep]);
-            let (rg, rk) = (self.ref_p(give), self.ref_p(keep));
-            if safety::lead_kept(mg, rg, mk, rk, need) == Some(1.0) {
+            let (rg, rk) = (self.drone_ref(give).p, self.drone_ref(keep).p);
+            let give_alone = safety::lead_kept(mg, rg, mk, rk, need);
+            if give_alone == Some(1.0) {
                 continue;
             }
             // Each drawn back no faster than the safety stage lets a
@@ -176,7 +173,7 @@ impl SwarmController {
             // a few ticks.
             let (g, k) = (self.within_step(give, dt), self.within_step(keep, dt));
             let tries = [
-                safety::lead_kept(mg, rg, mk, rk, need).map(|s| (g(mg + (rg - mg) * s), rk)),
+                give_alone.map(|s| (g(mg + (rg - mg) * s), rk)),
                 safety::lead_kept(mk, rk, mg, rg, need).map(|s| (rg, k(mk + (rk - mk) * s))),
                 safety::lead_kept(mk, rk, mg, mg, need).map(|s| (g(mg), k(mk + (rk - mk) * s))),
             ];
@@ -206,7 +203,7 @@ impl SwarmController {
         let mut clear = true;
         self.body_grid
             .for_each_within(&self.body_pts, p, reach_m, |j, _| {
-                if j != me && j != pair && (self.ref_p(j) - p).norm() < floor_m {
+                if j != me && j != pair && (self.drone_ref(j).p - p).norm() < floor_m {
                     clear = false;
                 }
             });
@@ -216,32 +213,15 @@ impl SwarmController {
     /// Where reference `i` may be moved to on its way to a point: no
     /// further from where it was last tick than `safety_speed_mps` × `dt`.
     fn within_step(&self, i: usize, dt: f64) -> impl Fn(Vector2<f64>) -> Vector2<f64> {
-        let r = if i == 0 {
-            self.leader
-        } else {
-            self.followers[i - 1]
-        };
+        let r = self.drone_ref(i);
         let before = r.p - r.v * dt;
         let max_m = self.cfg.safety_speed_mps * dt;
         move |to: Vector2<f64>| before + cap_norm(to - before, max_m)
     }
 
-    /// Reference `i` (0 = leader) now.
-    fn ref_p(&self, i: usize) -> Vector2<f64> {
-        if i == 0 {
-            self.leader.p
-        } else {
-            self.followers[i - 1].p
-        }
-    }
-
     /// Put reference `i` at `p`, its velocity changed by the move.
     fn move_ref(&mut self, i: usize, p: Vector2<f64>, dt: f64) {
-        let r = if i == 0 {
-            &mut self.leader
-        } else {
-            &mut self.followers[i - 1]
-        };
+        let r = self.drone_ref_mut(i);
         r.v += (p - r.p) / dt;
         r.p = p;
     }
