@@ -297,10 +297,12 @@ impl GatePassage {
         self.centre + self.along * keep - self.normal * BEFORE_M
     }
 
-    /// A follower's step from `from` to `to`, kept from crossing the gate's
+    /// A drone's step from `from` to `to`, kept from crossing the gate's
     /// line beside the posts (outside the opening, either way): such a step
-    /// keeps only its part along the line, so the drone slides toward the
-    /// opening instead of passing round a post.
+    /// keeps only the length of its part along the line, turned toward the
+    /// opening, so the drone slides toward it instead of passing round a post
+    /// (a step along the line away from the opening would take it round the
+    /// post's far side).
     pub fn keep_between(&self, from: Vector2<f64>, to: Vector2<f64>) -> Vector2<f64> {
         let (s0, s1) = (self.progress_m(from), self.progress_m(to));
         if (s0 < 0.0) == (s1 < 0.0) {
@@ -308,10 +310,11 @@ impl GatePassage {
         }
         let u = (s0 / (s0 - s1)).clamp(0.0, 1.0);
         let at = from + (to - from) * u;
-        if (at - self.centre).dot(&self.along).abs() <= self.half_span_m {
+        let lateral = (at - self.centre).dot(&self.along);
+        if lateral.abs() <= self.half_span_m {
             return to;
         }
-        from + self.along * (to - from).dot(&self.along)
+        from - self.along * ((to - from).dot(&self.along).abs() * lateral.signum())
     }
 
     /// How folded the formation is with the leader at `leader` (0: the ring,
@@ -708,6 +711,28 @@ mod tests {
         )
         .unwrap()
         .unwrap()
+    }
+
+    #[test]
+    fn a_step_across_the_line_beside_a_post_slides_toward_the_opening() {
+        // The gate of `plan_with`: posts at y = ±0.8 on x = 0, crossed in +x.
+        let p = plan_with(&[]);
+        let v = |x, y| Vector2::new(x, y);
+        // Through the opening, or not across: unchanged.
+        assert_eq!(p.keep_between(v(-0.05, 0.3), v(0.05, 0.35)), v(0.05, 0.35));
+        assert_eq!(p.keep_between(v(-0.3, 1.2), v(-0.1, 1.3)), v(-0.1, 1.3));
+        // Beside the upper post, heading on outward: the step keeps the
+        // length of its part along the line, turned toward the opening.
+        let kept = p.keep_between(v(-0.01, 0.95), v(0.03, 0.99));
+        assert!((kept - v(-0.01, 0.91)).norm() < 1e-12, "{kept:?}");
+        // … and heading inward, that part as it was; either way it does
+        // not cross. The same beside the lower post, and from the far side.
+        let kept = p.keep_between(v(-0.01, 0.95), v(0.03, 0.92));
+        assert!((kept - v(-0.01, 0.92)).norm() < 1e-12, "{kept:?}");
+        let kept = p.keep_between(v(-0.01, -0.95), v(0.02, -0.99));
+        assert!((kept - v(-0.01, -0.91)).norm() < 1e-12, "{kept:?}");
+        let kept = p.keep_between(v(0.01, 1.0), v(-0.02, 1.04));
+        assert!((kept - v(0.01, 0.96)).norm() < 1e-12, "{kept:?}");
     }
 
     #[test]

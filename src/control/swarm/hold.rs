@@ -11,7 +11,9 @@ impl SwarmController {
     /// drone hovers hands it to a trajectory that the wound-up integral
     /// then carries that pull further: so it lands on its reference.
     /// `out.ref_pos_m` holds where each drone is held; `out.targets_m` the
-    /// setpoints (reference − 2 × pull), both made safe like any target.
+    /// setpoints (reference − 2 × pull), both made safe like any target;
+    /// two setpoints that this brings nearer than `min_drone_gap_floor_m`
+    /// stay on their references.
     pub fn hold_tick(&mut self, inp: &TickInput, out: &mut TickOutput) {
         let (fence, dt, usable) = self.begin_tick(inp);
         if !usable || !self.started {
@@ -35,6 +37,15 @@ impl SwarmController {
             };
             self.hold_pts.push(safe(r - pull, &self.discs));
             self.setpoints[i] = safe(r - pull * 2.0, &self.discs);
+        }
+        // Two setpoints pulled nearer than the floor hold on their
+        // references instead, as in stage 9.
+        self.unpull_crowded();
+        for i in 0..n {
+            let r = self.drone_ref(i).p;
+            if self.setpoints[i] == r {
+                self.hold_pts[i] = r;
+            }
         }
         self.write(out, &fence, inp.t_s, true);
         for (o, h) in out.ref_pos_m.iter_mut().zip(&self.hold_pts) {
@@ -90,8 +101,14 @@ impl SwarmController {
             }
             pulled = true;
             self.gather(inp.obstacles, r.p);
+            // Not across the gate's line beside a post, where the
+            // reference is not.
+            let to = self
+                .gate
+                .as_ref()
+                .map_or(r.p - pull, |g| g.keep_between(r.p, r.p - pull));
             self.setpoints[i] =
-                safety::safe_target(r.p, r.p - pull, 1.0, pull.norm(), &self.discs, fence);
+                safety::safe_target(r.p, to, 1.0, (to - r.p).norm(), &self.discs, fence);
         }
         if pulled {
             self.unpull_crowded();

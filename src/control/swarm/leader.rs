@@ -87,14 +87,15 @@ impl SwarmController {
             self.discs.push(keep_out(&cfg, o, prev.p));
         }
         self.push_drone_discs(0, prev.p);
-        let p = safety::safe_target(
-            prev.p,
-            prev.p + v * dt,
-            dt,
-            cfg.safety_speed_mps,
-            &self.discs,
-            fence,
-        );
+        // Pushed off its plan (a post's keep-out, the fence, its guard), it
+        // still does not cross the gate's line beside a post: as for a
+        // follower, such a step slides along the line toward the opening.
+        let step = prev.p + v * dt;
+        let step = self
+            .gate
+            .as_ref()
+            .map_or(step, |g| g.keep_between(prev.p, step));
+        let p = safety::safe_target(prev.p, step, dt, cfg.safety_speed_mps, &self.discs, fence);
         let v_new = (p - prev.p) / dt;
         self.leader = Ref { p, v: v_new };
     }
