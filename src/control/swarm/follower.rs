@@ -145,11 +145,7 @@ impl SwarmController {
             fence.brake_velocity(prev.p, v, cfg.fence_brake_per_s),
             cfg.safety_speed_mps,
         );
-        let step = prev.p + v * dt;
-        let step = self
-            .gate
-            .as_ref()
-            .map_or(step, |g| g.keep_between(prev.p, step));
+        let step = self.between_posts(prev.p, prev.p + v * dt);
         let p = safety::safe_target(prev.p, step, dt, cfg.safety_speed_mps, &self.discs, fence);
         // How far the reference is from where its link puts it, beyond the
         // deflection around obstacles: what the leader waits for.

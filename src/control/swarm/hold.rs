@@ -101,14 +101,10 @@ impl SwarmController {
             }
             pulled = true;
             self.gather(inp.obstacles, r.p);
-            // Not across the gate's line beside a post, where the
-            // reference is not.
-            let to = self
-                .gate
-                .as_ref()
-                .map_or(r.p - pull, |g| g.keep_between(r.p, r.p - pull));
-            self.setpoints[i] =
-                safety::safe_target(r.p, to, 1.0, (to - r.p).norm(), &self.discs, fence);
+            // Not across the gate's line beside a post (the step kept is no
+            // longer than the pull).
+            let to = self.between_posts(r.p, r.p - pull);
+            self.setpoints[i] = safety::safe_target(r.p, to, 1.0, pull.norm(), &self.discs, fence);
         }
         if pulled {
             self.unpull_crowded();

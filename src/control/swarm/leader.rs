@@ -90,11 +90,7 @@ impl SwarmController {
         // Pushed off its plan (a post's keep-out, the fence, its guard), it
         // still does not cross the gate's line beside a post: as for a
         // follower, such a step slides along the line toward the opening.
-        let step = prev.p + v * dt;
-        let step = self
-            .gate
-            .as_ref()
-            .map_or(step, |g| g.keep_between(prev.p, step));
+        let step = self.between_posts(prev.p, prev.p + v * dt);
         let p = safety::safe_target(prev.p, step, dt, cfg.safety_speed_mps, &self.discs, fence);
         let v_new = (p - prev.p) / dt;
         self.leader = Ref { p, v: v_new };

@@ -358,6 +358,12 @@ impl SwarmController {
         self.planner.stalls()
     }
 
+    /// A step from `from` to `to`, kept from crossing the gate's line beside
+    /// a post (`GatePassage::keep_between`); unchanged without a gate.
+    fn between_posts(&self, from: Vector2<f64>, to: Vector2<f64>) -> Vector2<f64> {
+        self.gate.as_ref().map_or(to, |g| g.keep_between(from, to))
+    }
+
     /// Drone `i`'s reference, [leader, followers…] (0 = the leader).
     fn drone_ref(&self, i: usize) -> Ref {
         if i == 0 {
