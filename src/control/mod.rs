@@ -43,7 +43,9 @@
 //!    minima; a stall detector flips the circulation and wall-follows as a
 //!    last resort. Speed: cruise cap (1 m/s) × the waiting factor (3),
 //!    0.5 m/s near people, braking to the goal (≤ √(1.2·a·dist),
-//!    ≤ 1.5·dist); acceleration ≤ 2.5 m/s².
+//!    ≤ 1.5·dist); acceleration ≤ 2.5 m/s². Like a follower's, its step
+//!    never crosses the gate's line beside a post (it slides along the
+//!    line toward the opening).
 //! 2. **Followers** (`impedance`, `formation`, `gate`): slots on rings
 //!    around the leader (radius c, the retrieved separation; turned or
 //!    shrunk at take-off by `placement`), folded into columns that fit
