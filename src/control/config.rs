@@ -418,6 +418,17 @@ pub mod tuning {
     /// A follower's detour plans round each circle grown by this (m): it
     /// passes a keep-out with a little room instead of grazing it.
     pub const DETOUR_SLACK_M: f64 = 0.05;
+    /// Circles closer than this (m, between their grown edges) are one
+    /// group to a follower's detour: too narrow a gap to fly through with
+    /// room, so it goes round them together.
+    pub const DETOUR_GROUP_GAP_M: f64 = 0.1;
+    /// A follower keeps going round a group on the side it took unless the
+    /// other side turns it less by this much (rad, about 20°).
+    pub const DETOUR_SWITCH_RAD: f64 = 0.35;
+    /// An obstacle slower than this (m/s) stands still to a follower's
+    /// detour, which keeps its side only round still ones: round a walker
+    /// the side kept becomes the long way as it crosses.
+    pub const DETOUR_STILL_MPS: f64 = 0.02;
     /// The line from a drone to its reference keeps this fraction of the
     /// kind's safety clearance from every body (`safety::in_sight`): less
     /// than the clearance, so a reference sliding along a keep-out is not

@@ -48,6 +48,8 @@ pub struct GateTooNarrow {
 /// One gate's passage for one swarm.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GatePassage {
+    /// The posts' centres (m).
+    posts: [Vector2<f64>; 2],
     centre: Vector2<f64>,
     /// Unit normal, from the start's side to the goal's.
     normal: Vector2<f64>,
@@ -175,6 +177,7 @@ impl GatePassage {
         let exit_goal_m = s_goal - 0.05;
         let exit_m = reach(hold_m.min(exit_goal_m).max(0.0), 1.0);
         Ok(Some(GatePassage {
+            posts: [a, b],
             centre,
             normal,
             along,
@@ -208,6 +211,11 @@ impl GatePassage {
 
     pub fn stage(&self) -> Stage {
         self.stage
+    }
+
+    /// The posts' centres (m).
+    pub fn posts(&self) -> [Vector2<f64>; 2] {
+        self.posts
     }
 
     /// The posts' centre line: centre and unit normal (start → goal side).

@@ -3,7 +3,16 @@
 //! the gate's posts, and its safety.
 
 use super::*;
-use crate::control::config::tuning::DETOUR_SLACK_M;
+use crate::control::config::tuning::{
+    DETOUR_GROUP_GAP_M, DETOUR_SLACK_M, DETOUR_STILL_MPS, DETOUR_SWITCH_RAD,
+};
+
+/// An obstacle this near a gate post's centre (m) is that post: the views
+/// carry the posts' positions unchanged.
+const POST_MATCH_M: f64 = 1e-6;
+
+/// Two ways round that turn within this (rad) of each other turn alike.
+const TIE_RAD: f64 = 1e-9;
 
 impl SwarmController {
     /// The slots for the leader's new position (folding toward the gate's
@@ -93,14 +102,21 @@ impl SwarmController {
         // Around an obstacle that stands between the follower and its target,
         // not into it: the follower plans its own way round (round the drones
         // that do not give way to it; those that do step aside).
-        let mut v = detour(
+        let posts = self.gate.as_ref().map(|g| g.posts());
+        let (mut v, side) = detour(
             &cfg,
             prev.p,
             v_aim,
             aim,
             &self.near,
             &self.discs[n_obstacle_discs..n_obstacle_discs + n_blocking],
-        ) + self.separation_push(i + 1, prev.p);
+            &mut self.detour_circles,
+            &mut self.detour_grouped,
+            self.detour_side[i],
+            posts.as_ref().map_or(&[], |q| &q[..]),
+        );
+        self.detour_side[i] = side;
+        v += self.separation_push(i + 1, prev.p);
         // A follower may outrun its leader's cruise speed by the ratio
         // follower_max / max_speed to catch up (so soft swarms rejoin
         // gently, hard ones briskly). Near a person it slows as the leader
@@ -185,14 +201,26 @@ pub(super) fn end_stop(l: &LinkState, mass: f64, max_m: f64, w_rad_s: f64) -> Ve
 }
 
 /// A follower's velocity toward `target`, turned along the tangent of the
-/// first circle that blocks the straight way: an obstacle's keep-out (its
-/// radius, the margin of its kind and a little) or another drone's disc
-/// (`drones`, grown by the same little). It goes round on the side the target lies, unless
-/// that side's tangent runs straight into another circle (squeezed between
-/// a post and a parked drone): then the other way. The follower goes round
-/// stands, people and drones the leader passed instead of pressing against
-/// them. Unchanged when the way is clear or the drone is already inside the
-/// circle (the guard and the slide push it out).
+/// group of circles that blocks the straight way: an obstacle's keep-out
+/// (its radius, the margin of its kind and a little) or another drone's disc
+/// (`drones`, grown by the same little). The group is the first circle the
+/// way enters and every circle joined to it by a gap narrower than
+/// `DETOUR_GROUP_GAP_M` (a person beside a stand, a walker stopped by the
+/// leader): the follower goes round the group's outer edge, on the side that
+/// turns it least, instead of round whichever of them it meets first — which
+/// changes from tick to tick where they nearly touch, and turned it back and
+/// forth between the two ways. Only obstacles group, and not the gate's
+/// posts. A side whose tangent runs straight into another circle is taken
+/// only when the other is as blocked; where both turn alike, the target's
+/// side of the line to the first circle's centre. Round a group of still
+/// obstacles the side taken is kept (`DETOUR_SWITCH_RAD`); round a drone's
+/// disc or a walker it is not. A gate's post is gone round alone, on its
+/// target's side, keeping no side. Unchanged when the way is clear or the
+/// drone is already inside the circle (the guard and the slide push it
+/// out). `prefer` is the side taken last tick (+1 to the left, −1 to the
+/// right, 0 none), returned for the next; `circles` and `grouped` are
+/// scratch; `posts` are the gate's posts' centres (none without a gate).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn detour(
     cfg: &ControlConfig,
     p: Vector2<f64>,
@@ -200,25 +228,32 @@ pub(super) fn detour(
     target: Vector2<f64>,
     near: &[ObstacleView],
     drones: &[Disc],
-) -> Vector2<f64> {
-    let circles = near
-        .iter()
-        .map(|o| (o.pos_m, o.radius_m + cfg.keep_out_m(o, DETOUR_SLACK_M)))
-        .chain(
-            drones
-                .iter()
-                .map(|d| (d.centre_m, d.radius_m + DETOUR_SLACK_M)),
-        );
+    circles: &mut Vec<(Vector2<f64>, f64)>,
+    grouped: &mut Vec<bool>,
+    prefer: f64,
+    posts: &[Vector2<f64>],
+) -> (Vector2<f64>, f64) {
+    circles.clear();
+    circles.extend(
+        near.iter()
+            .map(|o| (o.pos_m, o.radius_m + cfg.keep_out_m(o, DETOUR_SLACK_M))),
+    );
+    circles.extend(
+        drones
+            .iter()
+            .map(|d| (d.centre_m, d.radius_m + DETOUR_SLACK_M)),
+    );
     let to = target - p;
     let len = to.norm();
     let Some(dir) = to.try_normalize(1e-9) else {
-        return v;
+        return (v, 0.0);
     };
-    // The first circle the ray p + t·dir (0 < t ≤ len) enters, if any.
-    let first_hit = |dir: Vector2<f64>, len: f64, skip: Option<usize>| {
-        let mut first: Option<(f64, usize, Vector2<f64>, f64)> = None;
-        for (k, (c, r)) in circles.clone().enumerate() {
-            if Some(k) == skip {
+    let circles = &*circles;
+    // The first circle outside `skip` the ray p + t·dir (0 < t ≤ len) enters.
+    let first_hit = |dir: Vector2<f64>, len: f64, skip: &[bool]| {
+        let mut first: Option<(f64, usize)> = None;
+        for (k, &(c, r)) in circles.iter().enumerate() {
+            if skip.get(k).copied().unwrap_or(false) {
                 continue;
             }
             let d = c - p;
@@ -229,31 +264,160 @@ pub(super) fn detour(
             if (d - dir * along).norm() >= r {
                 continue;
             }
-            if first.is_none_or(|(a, ..)| along < a) {
-                first = Some((along, k, c, r));
+            if first.is_none_or(|(a, _)| along < a) {
+                first = Some((along, k));
             }
         }
         first
     };
-    let Some((_, k, c, r)) = first_hit(dir, len, None) else {
-        return v;
+    let Some((_, k)) = first_hit(dir, len, &[]) else {
+        return (v, 0.0);
     };
-    let d = c - p;
-    let l = d.norm();
-    let alpha = (r / l).clamp(-1.0, 1.0).asin();
-    let u = d / l;
-    let tangent = |side: f64| {
-        let (sa, ca) = (side * alpha).sin_cos();
-        Vector2::new(u.x * ca - u.y * sa, u.x * sa + u.y * ca)
+    grouped.clear();
+    grouped.resize(circles.len(), false);
+    grouped[k] = true;
+    let n_obstacles = near.len();
+    let is_post = |j: usize| {
+        j < n_obstacles
+            && posts
+                .iter()
+                .any(|q| (circles[j].0 - q).norm() < POST_MATCH_M)
     };
-    // The target's side of the line to the circle's centre first.
-    let side = if d.perp(&to) >= 0.0 { 1.0 } else { -1.0 };
-    let reach = (l * l - r * r).max(0.0).sqrt();
-    let pick = [side, -side]
-        .into_iter()
-        .find(|s| first_hit(tangent(*s), reach, Some(k)).is_none())
-        .unwrap_or(side);
-    tangent(pick) * v.norm()
+    // A gate's post is gone round alone, on the side its target lies
+    // (through the opening, which `through` aims at), and no side is kept:
+    // a side kept round a post can hold a follower on its outside, where
+    // the gate's line stops it.
+    if is_post(k) {
+        let (c, r) = circles[k];
+        let d = c - p;
+        let l = d.norm();
+        let alpha = (r / l).clamp(-1.0, 1.0).asin();
+        let u = d / l;
+        let tangent = |side: f64| {
+            let (sa, ca) = (side * alpha).sin_cos();
+            Vector2::new(u.x * ca - u.y * sa, u.x * sa + u.y * ca)
+        };
+        let side = if d.perp(&to) >= 0.0 { 1.0 } else { -1.0 };
+        let reach = (l * l - r * r).max(0.0).sqrt();
+        let pick = [side, -side]
+            .into_iter()
+            .find(|s| first_hit(tangent(*s), reach, grouped).is_none())
+            .unwrap_or(side);
+        return (tangent(pick) * v.norm(), 0.0);
+    }
+    // The group: circles linked to the first by gaps too narrow to use,
+    // those the drone is inside and those wholly beyond the target left out.
+    // Only obstacles group, and of them not the gate's posts: a drone's
+    // disc moves with the drone, and a group that takes it in changes as it
+    // moves; a post's group would close the opening.
+    let mut grew = k < n_obstacles;
+    while grew {
+        grew = false;
+        for j in 0..n_obstacles {
+            let (cj, rj) = circles[j];
+            let d = cj - p;
+            if grouped[j] || is_post(j) || d.norm() <= rj || d.dot(&dir) - rj > len {
+                continue;
+            }
+            let joined = circles
+                .iter()
+                .zip(grouped.iter())
+                .take(n_obstacles)
+                .any(|(&(ci, ri), &g)| g && (cj - ci).norm() < ri + rj + DETOUR_GROUP_GAP_M);
+            if joined {
+                grouped[j] = true;
+                grew = true;
+            }
+        }
+    }
+    // The group's angular extent seen from the drone, each side's edge as
+    // the angle from `dir` (counter-clockwise positive) and the length of
+    // its tangent.
+    let mut left = (f64::NEG_INFINITY, 0.0);
+    let mut right = (f64::INFINITY, 0.0);
+    for (&(c, r), _) in circles.iter().zip(grouped.iter()).filter(|(_, g)| **g) {
+        let d = c - p;
+        let l = d.norm();
+        let theta = dir.perp(&d).atan2(dir.dot(&d));
+        let alpha = (r / l).clamp(-1.0, 1.0).asin();
+        let reach = (l * l - r * r).max(0.0).sqrt();
+        if theta + alpha > left.0 {
+            left = (theta + alpha, reach);
+        }
+        if theta - alpha < right.0 {
+            right = (theta - alpha, reach);
+        }
+    }
+    let turn = |angle: f64| {
+        let (s, c) = angle.sin_cos();
+        Vector2::new(dir.x * c - dir.y * s, dir.x * s + dir.y * c)
+    };
+    // A side whose edge lies behind the drone (the group wraps round it)
+    // is no way round; of the others, the one that turns least, unless its
+    // tangent runs into another circle and the other's does not.
+    let sides =
+        [(left.0, left.0, left.1), (-right.0, right.0, right.1)].map(|(a, angle, reach)| {
+            let open = a < std::f64::consts::PI;
+            let clear = open && first_hit(turn(angle), reach, grouped).is_none();
+            (a, angle, open, clear)
+        });
+    // The side taken last tick keeps its place unless the other turns
+    // less by `DETOUR_SWITCH_RAD`: where both turn about as much (the
+    // target straight behind the group) the choice would flip each tick.
+    // Only round still obstacles: a drone's disc moves, and a side kept
+    // round it can send two followers circling each other; a walker moves
+    // across, and the side kept becomes the long way round.
+    let still = near
+        .iter()
+        .zip(grouped.iter())
+        .all(|(o, &g)| !g || o.vel_mps.norm() < DETOUR_STILL_MPS);
+    let prefer = if k < n_obstacles && still {
+        prefer
+    } else {
+        0.0
+    };
+    let bias = |k: usize| {
+        let kept = (k == 0 && prefer > 0.0) || (k == 1 && prefer < 0.0);
+        sides[k].0 - if kept { DETOUR_SWITCH_RAD } else { 0.0 }
+    };
+    // Where both turn alike (a circle dead ahead) the target's side of the
+    // line to the first circle's centre decides, as it does for a lone
+    // circle: the turns differ there only by rounding.
+    let target_left = (circles[k].0 - p).perp(&to) >= 0.0;
+    let left_first = if (bias(0) - bias(1)).abs() <= TIE_RAD {
+        target_left
+    } else {
+        bias(0) < bias(1)
+    };
+    let by_turn = if left_first {
+        [sides[0], sides[1]]
+    } else {
+        [sides[1], sides[0]]
+    };
+    let pick = by_turn
+        .iter()
+        .find(|s| s.3)
+        .or_else(|| by_turn.iter().find(|s| s.2))
+        .map(|s| s.1);
+    match pick {
+        Some(angle) if k < n_obstacles => (turn(angle) * v.norm(), angle.signum()),
+        Some(angle) => (turn(angle) * v.norm(), 0.0),
+        // Wrapped round on both sides (a pocket): along the first circle's
+        // nearer edge, as far as the way goes.
+        None => {
+            let (c, r) = circles[k];
+            let d = c - p;
+            let l = d.norm();
+            let theta = dir.perp(&d).atan2(dir.dot(&d));
+            let alpha = (r / l).clamp(-1.0, 1.0).asin();
+            let angle = if theta >= 0.0 {
+                theta - alpha
+            } else {
+                theta + alpha
+            };
+            (turn(angle) * v.norm(), 0.0)
+        }
+    }
 }
 
 /// Turn the part of `v` that heads into a disc tangential (same speed),
@@ -303,4 +467,174 @@ pub(super) fn guard_floor_mps(cfg: &ControlConfig, p: Vector2<f64>, near: &[Obst
         .filter(|o| (p - o.pos_m).norm() - o.radius_m - cfg.keep_out_m(o, 0.0) < cfg.d0_m)
         .map(|o| o.vel_mps.norm())
         .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::ObstacleKind;
+
+    fn stand(x: f64, y: f64) -> ObstacleView {
+        ObstacleView::new(
+            Vector2::new(x, y),
+            Vector2::zeros(),
+            0.1,
+            ObstacleKind::Hard,
+        )
+    }
+
+    /// The detour's heading from (−1.5, 0) toward (1.5, 0) at 1 m/s: its
+    /// angle from +x (counter-clockwise positive) and the side returned.
+    fn heading(near: &[ObstacleView], drones: &[Disc], prefer: f64) -> (f64, f64) {
+        heading_posts(near, drones, prefer, &[])
+    }
+
+    /// As `heading`, with the gate's posts at `posts`.
+    fn heading_posts(
+        near: &[ObstacleView],
+        drones: &[Disc],
+        prefer: f64,
+        posts: &[Vector2<f64>],
+    ) -> (f64, f64) {
+        let cfg = ControlConfig::default();
+        let (v, side) = detour(
+            &cfg,
+            Vector2::new(-1.5, 0.0),
+            Vector2::new(1.0, 0.0),
+            Vector2::new(1.5, 0.0),
+            near,
+            drones,
+            &mut Vec::new(),
+            &mut Vec::new(),
+            prefer,
+            posts,
+        );
+        assert!((v.norm() - 1.0).abs() < 1e-12, "same speed: {v:?}");
+        (v.y.atan2(v.x), side)
+    }
+
+    /// The angle (rad) at which the tangent from (−1.5, 0) grazes the circle
+    /// a stand at `y` (x = 0) keeps, on its far side from the x axis.
+    fn grazing_rad(y: f64) -> f64 {
+        let cfg = ControlConfig::default();
+        let r = 0.1 + cfg.keep_out_m(&stand(0.0, y), DETOUR_SLACK_M);
+        let l = (1.5f64 * 1.5 + y * y).sqrt();
+        (y.abs() / 1.5).atan() + (r / l).asin()
+    }
+
+    #[test]
+    fn a_row_of_nearly_touching_stands_is_gone_round_as_one() {
+        let cfg = ControlConfig::default();
+        let r = 0.1 + cfg.keep_out_m(&stand(0.0, 0.0), DETOUR_SLACK_M);
+        // Three stands across the way, their circles 0.04 m apart (less
+        // than `DETOUR_GROUP_GAP_M`): round the outer one, not into the
+        // gap beside the middle one that the way meets first.
+        let pitch = 2.0 * r + 0.04;
+        let row = [stand(0.0, -pitch), stand(0.0, 0.0), stand(0.0, pitch)];
+        let (angle, side) = heading(&row, &[], 0.0);
+        assert!(
+            (angle.abs() - grazing_rad(pitch)).abs() < 1e-9,
+            "{angle} vs {}",
+            grazing_rad(pitch)
+        );
+        assert_eq!(side, angle.signum());
+        // Far enough apart to fly between (a wide gap), the middle one is
+        // passed alone.
+        let pitch = 2.0 * r + 0.5;
+        let apart = [stand(0.0, -pitch), stand(0.0, 0.0), stand(0.0, pitch)];
+        let (angle, _) = heading(&apart, &[], 0.0);
+        assert!((angle.abs() - (r / 1.5f64).asin()).abs() < 1e-9, "{angle}");
+    }
+
+    #[test]
+    fn the_side_taken_is_kept_unless_the_other_turns_clearly_less() {
+        let cfg = ControlConfig::default();
+        let r = 0.1 + cfg.keep_out_m(&stand(0.0, 0.0), DETOUR_SLACK_M);
+        let pitch = 2.0 * r + 0.04;
+        let row = |up: f64| {
+            [
+                stand(0.0, up - pitch),
+                stand(0.0, up),
+                stand(0.0, up + pitch),
+            ]
+        };
+        // Shifted 3 cm up, the right (lower) side turns a little less.
+        let (angle, side) = heading(&row(0.03), &[], 0.0);
+        assert!(angle < 0.0 && side == -1.0, "{angle} {side}");
+        // Having gone left last tick, it stays left …
+        let (angle, side) = heading(&row(0.03), &[], 1.0);
+        assert!(angle > 0.0 && side == 1.0, "{angle} {side}");
+        // … unless the right turns less by more than `DETOUR_SWITCH_RAD`.
+        let up = 0.5;
+        let gain = grazing_rad(up + pitch) - grazing_rad(up - pitch);
+        assert!(gain > DETOUR_SWITCH_RAD, "{gain}");
+        let (angle, side) = heading(&row(up), &[], 1.0);
+        assert!(angle < 0.0 && side == -1.0, "{angle} {side}");
+        // Round another drone's disc no side is kept: it moves.
+        let disc = Disc {
+            centre_m: Vector2::new(0.0, 0.03),
+            radius_m: 0.25,
+        };
+        let (angle, side) = heading(&[], &[disc], 1.0);
+        assert!(angle < 0.0 && side == 0.0, "{angle} {side}");
+    }
+
+    #[test]
+    fn a_gate_post_is_gone_round_on_its_targets_side_whatever_was_kept() {
+        // A post just below the way: its target's side is above it (toward
+        // the opening). A stand there would keep the side taken last tick
+        // (below: it turns only 0.04 rad more); a post does not, and keeps
+        // no side for the next tick.
+        let post_at = Vector2::new(0.0, -0.03);
+        let post = ObstacleView::new(post_at, Vector2::zeros(), 0.05, ObstacleKind::Hard);
+        let (angle, side) = heading(&[post], &[], -1.0);
+        assert!(angle < 0.0 && side == -1.0, "as a stand: {angle} {side}");
+        let (angle, side) = heading_posts(&[post], &[], -1.0, &[post_at]);
+        assert!(angle > 0.0 && side == 0.0, "as a post: {angle} {side}");
+        // A stand joined to a post is not grouped with it (their group
+        // would close the opening): the post alone is gone round, on its
+        // target's side, where the pair's group would be gone round on the
+        // other.
+        let post_at = Vector2::new(0.0, 0.03);
+        let post = ObstacleView::new(post_at, Vector2::zeros(), 0.05, ObstacleKind::Hard);
+        let cfg = ControlConfig::default();
+        let r_post = 0.05 + cfg.keep_out_m(&post, DETOUR_SLACK_M);
+        let r_stand = 0.1 + cfg.keep_out_m(&stand(0.0, 0.0), DETOUR_SLACK_M);
+        let below = stand(0.0, post_at.y - (r_post + r_stand + 0.04));
+        let (angle, _) = heading(&[post, below], &[], 0.0);
+        assert!(angle > 0.0, "as a stand, grouped: {angle}");
+        let (angle, _) = heading_posts(&[post, below], &[], 0.0, &[post_at]);
+        assert!(angle < 0.0, "as a post: {angle}");
+    }
+
+    #[test]
+    fn no_side_is_kept_round_a_walker() {
+        // A person 3 cm above the way: going below turns a little less. A
+        // still one keeps the side taken last tick (above); a walking one
+        // does not, since the side kept becomes the long way round as it
+        // crosses.
+        let person = |vy: f64| {
+            ObstacleView::new(
+                Vector2::new(0.0, 0.03),
+                Vector2::new(0.0, vy),
+                0.25,
+                ObstacleKind::Soft,
+            )
+        };
+        let (angle, _) = heading(&[person(0.0)], &[], 1.0);
+        assert!(angle > 0.0, "still: {angle}");
+        let (angle, _) = heading(&[person(0.5)], &[], 1.0);
+        assert!(angle < 0.0, "walking: {angle}");
+    }
+
+    #[test]
+    fn a_circle_dead_ahead_is_gone_round_to_the_left() {
+        // Both ways turn alike: the tie goes to the left (the target's side
+        // of the line to the centre, counted as left on the line), not to
+        // whichever rounding favours.
+        for x in [-0.7, 0.0, 0.9] {
+            let (angle, side) = heading(&[stand(x, 0.0)], &[], 0.0);
+            assert!(angle > 0.0 && side == 1.0, "{x}: {angle} {side}");
+        }
+    }
 }

@@ -90,6 +90,12 @@ pub struct SwarmController {
     body_pts: Vec<Vector2<f64>>,
     body_grid: Grid,
     body_pairs: Vec<(usize, usize)>,
+    /// Scratch for `follower::detour`: the circles, and which are grouped.
+    detour_circles: Vec<(Vector2<f64>, f64)>,
+    detour_grouped: Vec<bool>,
+    /// Per follower, the side its detour took last tick (+1 left, −1
+    /// right, 0 none).
+    detour_side: Vec<f64>,
     planner: LeaderPlanner,
     prev_goal_m: Option<Vector2<f64>>,
     started: bool,
@@ -192,6 +198,9 @@ impl SwarmController {
             body_pts: Vec::with_capacity(followers + 1),
             body_grid: Grid::new(),
             body_pairs: Vec::new(),
+            detour_circles: Vec::new(),
+            detour_grouped: Vec::new(),
+            detour_side: vec![0.0; followers],
             staged: Vec::with_capacity(followers),
             drone_pts: Vec::with_capacity(followers + 1),
             ring: slots.clone(),
