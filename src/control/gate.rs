@@ -218,6 +218,11 @@ impl GatePassage {
         self.posts
     }
 
+    /// Whether an obstacle at `pos_m` is one of the posts.
+    pub fn is_post(&self, pos_m: Vector2<f64>) -> bool {
+        is_post(&self.posts, pos_m)
+    }
+
     /// The posts' centre line: centre and unit normal (start → goal side).
     pub fn centre_line(&self) -> (Vector2<f64>, Vector2<f64>) {
         (self.centre, self.normal)
@@ -424,6 +429,15 @@ impl GatePassage {
     pub fn along(&self) -> Vector2<f64> {
         self.along
     }
+}
+
+/// An obstacle this near a post's centre (m) is that post: the obstacle
+/// views carry the posts' positions unchanged.
+const POST_MATCH_M: f64 = 1e-6;
+
+/// Whether an obstacle at `pos_m` is one of `posts` (their centres).
+pub fn is_post(posts: &[Vector2<f64>], pos_m: Vector2<f64>) -> bool {
+    posts.iter().any(|q| (pos_m - q).norm() < POST_MATCH_M)
 }
 
 /// The gate's centre and its unit normal from the start's side to the

@@ -161,6 +161,27 @@ pub fn safe_target(
     p
 }
 
+/// A setpoint `to` (the reference `r` less the onboard integral's pull)
+/// made safe from `r`: drawn back along the way from `r` to where it meets
+/// the first disc of `sight` (`in_sight` with no room: the keep-outs the way
+/// may not cross), then kept out of `discs` and in the fence, no further
+/// from `r` than `max_m` (`safe_target`). Pushed out of a disc along the
+/// line from its centre instead, a setpoint whose pull points across the
+/// disc lands on its far side, and swings round it as the reference moves:
+/// 7 m/s round a stand in the soft 100-follower hall, where the host guard's
+/// speed limit then drew the sent setpoint straight through the stand.
+pub fn pulled_target(
+    r: Vector2<f64>,
+    to: Vector2<f64>,
+    max_m: f64,
+    sight: impl IntoIterator<Item = Disc>,
+    discs: &[Disc],
+    fence: &Fence,
+) -> Vector2<f64> {
+    let to = in_sight(r, to, sight.into_iter().map(|d| (d, 0.0)));
+    safe_target(r, to, 1.0, max_m, discs, fence)
+}
+
 /// The reference `to` drawn back along the line from the drone at `from`
 /// to the last point from which that line keeps `need_m` clear of every
 /// body (`Disc`: a body's centre and radius; `need_m` per body). A drone
@@ -308,6 +329,48 @@ mod tests {
         assert!((v - Vector2::new(0.4, -0.1)).norm() < 1e-12, "{v:?}");
         let v = f.brake_velocity(Vector2::new(0.7, 0.0), Vector2::new(-1.0, 0.5), 2.0);
         assert_eq!(v, Vector2::new(-1.0, 0.5));
+    }
+
+    #[test]
+    fn a_pull_across_a_keep_out_is_shortened_not_swung_round_it() {
+        let f = Fence::new(&arena(), 0.1, 0.3, 1.0);
+        let stand = Disc {
+            centre_m: Vector2::new(0.0, 0.0),
+            radius_m: 0.3,
+        };
+        // A reference just east of the keep-out, pulled across it to the
+        // west: the setpoint stops where the way meets the disc, on the
+        // reference's side, where pushing it out put it on the far side.
+        let r = Vector2::new(0.35, 0.0);
+        let across = Vector2::new(-0.35, 0.05);
+        assert_eq!(safe_target(r, across, 1.0, 0.8, &[stand], &f), across);
+        let sp = pulled_target(r, across, 0.8, [stand], &[stand], &f);
+        assert!(sp.x > 0.25, "{sp:?}");
+        assert!((sp.norm() - 0.3).abs() < 1e-6, "{sp:?}");
+        // As the reference slides north while its pull still points across
+        // the disc, the setpoint slides along the near edge: no jumps.
+        let mut last = sp;
+        for k in 1..=20 {
+            let r = Vector2::new(0.35, 0.01 * k as f64);
+            let sp = pulled_target(
+                r,
+                r + (across - Vector2::new(0.35, 0.0)),
+                0.8,
+                [stand],
+                &[stand],
+                &f,
+            );
+            assert!(stand.radius_m - sp.norm() < 1e-6, "{k}: inside: {sp:?}");
+            assert!((sp - last).norm() < 0.05, "{k}: jumped {last:?} -> {sp:?}");
+            last = sp;
+        }
+        // A pull that ends in the disc's near half is pushed out as before;
+        // one the way does not cross (not in `sight`) is only pushed out.
+        let short = Vector2::new(0.25, 0.1);
+        let sp = pulled_target(r, short, 0.8, [stand], &[stand], &f);
+        assert_eq!(sp, safe_target(r, short, 1.0, 0.8, &[stand], &f));
+        let sp = pulled_target(r, across, 0.8, [], &[stand], &f);
+        assert_eq!(sp, across);
     }
 
     #[test]

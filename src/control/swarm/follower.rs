@@ -7,10 +7,6 @@ use crate::control::config::tuning::{
     DETOUR_GROUP_GAP_M, DETOUR_SLACK_M, DETOUR_STILL_MPS, DETOUR_SWITCH_RAD,
 };
 
-/// An obstacle this near a gate post's centre (m) is that post: the views
-/// carry the posts' positions unchanged.
-const POST_MATCH_M: f64 = 1e-6;
-
 /// Two ways round that turn within this (rad) of each other turn alike.
 const TIE_RAD: f64 = 1e-9;
 
@@ -277,12 +273,7 @@ pub(super) fn detour(
     grouped.resize(circles.len(), false);
     grouped[k] = true;
     let n_obstacles = near.len();
-    let is_post = |j: usize| {
-        j < n_obstacles
-            && posts
-                .iter()
-                .any(|q| (circles[j].0 - q).norm() < POST_MATCH_M)
-    };
+    let is_post = |j: usize| j < n_obstacles && crate::control::gate::is_post(posts, circles[j].0);
     // A gate's post is gone round alone, on the side its target lies
     // (through the opening, which `through` aims at), and no side is kept:
     // a side kept round a post can hold a follower on its outside, where

@@ -32,11 +32,9 @@ impl SwarmController {
             let r = self.drone_ref(i).p;
             let pull = self.onboard_i.get(i).copied().unwrap_or_default() * ratio;
             self.gather(inp.obstacles, r);
-            let safe = |to: Vector2<f64>, discs: &[Disc]| {
-                safety::safe_target(r, to, 1.0, (to - r).norm(), discs, &fence)
-            };
-            self.hold_pts.push(safe(r - pull, &self.discs));
-            self.setpoints[i] = safe(r - pull * 2.0, &self.discs);
+            let held = self.pulled(r, pull, &fence);
+            self.hold_pts.push(held);
+            self.setpoints[i] = self.pulled(r, pull * 2.0, &fence);
         }
         // Two setpoints pulled nearer than the floor hold on their
         // references instead, as in stage 9.
@@ -101,14 +99,31 @@ impl SwarmController {
             }
             pulled = true;
             self.gather(inp.obstacles, r.p);
-            // Not across the gate's line beside a post (the step kept is no
-            // longer than the pull).
-            let to = self.between_posts(r.p, r.p - pull);
-            self.setpoints[i] = safety::safe_target(r.p, to, 1.0, pull.norm(), &self.discs, fence);
+            self.setpoints[i] = self.pulled(r.p, pull, fence);
         }
         if pulled {
             self.unpull_crowded();
         }
+    }
+
+    /// The setpoint `pull` short of the reference `r`, made safe from it
+    /// (`safety::pulled_target`): not across the gate's line beside a post,
+    /// not across a keep-out disc (`self.discs`, gathered round `r`), into
+    /// the fence. The posts' discs are left to the gate rule: the pull
+    /// across a post's keep-out is pushed out of it as before. (Drawn back
+    /// at the posts too, the setpoints changed which hard flights tangle at
+    /// the gate: in two of the 3400 random flights a drone then crossed the
+    /// line beside a post.)
+    fn pulled(&self, r: Vector2<f64>, pull: Vector2<f64>, fence: &Fence) -> Vector2<f64> {
+        let to = self.between_posts(r, r - pull);
+        let not_post = |o: &ObstacleView| !self.gate.as_ref().is_some_and(|g| g.is_post(o.pos_m));
+        let sight = self
+            .discs
+            .iter()
+            .zip(&self.near)
+            .filter(|(_, o)| not_post(o))
+            .map(|(d, _)| *d);
+        safety::pulled_target(r, to, pull.norm(), sight, &self.discs, fence)
     }
 
     /// Drop the pull of every two setpoints nearer than the floor (a few
