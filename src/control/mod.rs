@@ -61,7 +61,9 @@
 //!    obstacle deflection. The reference tracks the target (its velocity
 //!    plus `goal_gain_per_s` × the way to go, at most the leader's cruise ×
 //!    follower_max / max_speed), round the first obstacle keep-out or other
-//!    drone's disc in the way (on a free side), through the gate's mouth
+//!    drone's disc in the way (on a free side; an obstacle together with
+//!    the still obstacles nearly touching it, as one group, keeping the side
+//!    taken round still ones; a gate post alone), through the gate's mouth
 //!    and never across the gate's line beside a post.
 //! 3. **Pace and waiting**: the leader cruises at `pace_c_per_rad` · c ·
 //!    √(k/m) (at most 1 m/s), so the steady trail F·v/k shrinks with k and
@@ -110,7 +112,9 @@
 //!    `SwarmController::with_onboard`): the controller integrates each
 //!    drone's setpoint − measured position (trapezoid, clipped like the
 //!    onboard PID) and sends setpoint = reference − `per_s` × that
-//!    estimate, then makes it safe like a reference (fence, obstacle keep-out
+//!    estimate, drawn back where its way from the reference meets an
+//!    obstacle's keep-out (`safety::pulled_target`; at the posts the gate
+//!    rule keeps it), then made safe like a reference (fence, keep-out
 //!    discs). Its pull is small (≤ 0.25 m) and slow (an integral), so the
 //!    setpoints of drones flying together move together.
 

@@ -82,7 +82,8 @@ impl SwarmController {
     /// Stage 9, second half: each setpoint is its reference less the pull
     /// of the drone's onboard integral (`onboard.per_s` × the estimate), so
     /// the drone settles on the reference instead of overshooting it; then
-    /// made safe from the reference (fence, obstacle keep-out discs). Where
+    /// made safe from the reference (`pulled`: the gate's line, keep-out
+    /// discs, fence). Where
     /// that brings two setpoints nearer than `min_drone_gap_floor_m`, both
     /// drop the pull this tick (their references are kept apart).
     pub(super) fn compensate(&mut self, inp: &TickInput, fence: &Fence) {
