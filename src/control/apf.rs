@@ -375,7 +375,7 @@ fn fill_blockers(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn fence() -> Fence {
@@ -387,7 +387,8 @@ mod tests {
         Fence::new(&arena, 0.05, 0.3, 1.0)
     }
 
-    fn stand(x: f64, y: f64) -> ObstacleView {
+    /// A still stand (0.1 m radius) at (x, y), for the control tests.
+    pub(crate) fn stand(x: f64, y: f64) -> ObstacleView {
         ObstacleView::new(
             Vector2::new(x, y),
             Vector2::zeros(),

@@ -463,16 +463,8 @@ pub(super) fn guard_floor_mps(cfg: &ControlConfig, p: Vector2<f64>, near: &[Obst
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::apf::tests::stand;
     use crate::params::ObstacleKind;
-
-    fn stand(x: f64, y: f64) -> ObstacleView {
-        ObstacleView::new(
-            Vector2::new(x, y),
-            Vector2::zeros(),
-            0.1,
-            ObstacleKind::Hard,
-        )
-    }
 
     /// The detour's heading from (−1.5, 0) toward (1.5, 0) at 1 m/s: its
     /// angle from +x (counter-clockwise positive) and the side returned.
