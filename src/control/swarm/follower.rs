@@ -274,34 +274,16 @@ pub(super) fn detour(
     grouped[k] = true;
     let n_obstacles = near.len();
     let is_post = |j: usize| j < n_obstacles && crate::control::gate::is_post(posts, circles[j].0);
-    // A gate's post is gone round alone, on the side its target lies
-    // (through the opening, which `through` aims at), and no side is kept:
-    // a side kept round a post can hold a follower on its outside, where
-    // the gate's line stops it.
-    if is_post(k) {
-        let (c, r) = circles[k];
-        let d = c - p;
-        let l = d.norm();
-        let alpha = (r / l).clamp(-1.0, 1.0).asin();
-        let u = d / l;
-        let tangent = |side: f64| {
-            let (sa, ca) = (side * alpha).sin_cos();
-            Vector2::new(u.x * ca - u.y * sa, u.x * sa + u.y * ca)
-        };
-        let side = if d.perp(&to) >= 0.0 { 1.0 } else { -1.0 };
-        let reach = (l * l - r * r).max(0.0).sqrt();
-        let pick = [side, -side]
-            .into_iter()
-            .find(|s| first_hit(tangent(*s), reach, grouped).is_none())
-            .unwrap_or(side);
-        return (tangent(pick) * v.norm(), 0.0);
-    }
     // The group: circles linked to the first by gaps too narrow to use,
     // those the drone is inside and those wholly beyond the target left out.
     // Only obstacles group, and of them not the gate's posts: a drone's
     // disc moves with the drone, and a group that takes it in changes as it
-    // moves; a post's group would close the opening.
-    let mut grew = k < n_obstacles;
+    // moves; a post's group would close the opening. A post is gone round
+    // alone, on its target's side (through the opening, which `through`
+    // aims at), and keeps no side: a side kept round a post can hold a
+    // follower on its outside, where the gate's line stops it.
+    let keeps_side = k < n_obstacles && !is_post(k);
+    let mut grew = keeps_side;
     while grew {
         grew = false;
         for j in 0..n_obstacles {
@@ -362,11 +344,7 @@ pub(super) fn detour(
         .iter()
         .zip(grouped.iter())
         .all(|(o, &g)| !g || o.vel_mps.norm() < DETOUR_STILL_MPS);
-    let prefer = if k < n_obstacles && still {
-        prefer
-    } else {
-        0.0
-    };
+    let prefer = if keeps_side && still { prefer } else { 0.0 };
     let bias = |k: usize| {
         let kept = (k == 0 && prefer > 0.0) || (k == 1 && prefer < 0.0);
         sides[k].0 - if kept { DETOUR_SWITCH_RAD } else { 0.0 }
@@ -391,7 +369,7 @@ pub(super) fn detour(
         .or_else(|| by_turn.iter().find(|s| s.2))
         .map(|s| s.1);
     match pick {
-        Some(angle) if k < n_obstacles => (turn(angle) * v.norm(), angle.signum()),
+        Some(angle) if keeps_side => (turn(angle) * v.norm(), angle.signum()),
         Some(angle) => (turn(angle) * v.norm(), 0.0),
         // Wrapped round on both sides (a pocket): along the first circle's
         // nearer edge, as far as the way goes.
