@@ -334,6 +334,20 @@ fn random_missions_with_retrieved_parameters_succeed() {
         show(max_of(&runs, |r| m(r).time_to_goal_s), "s to the goal"),
         show(max_of(&runs, |r| Some(r.excursion_m)), "m"),
     );
+    let mut times: Vec<f64> = runs
+        .iter()
+        .filter_map(|r| r.flight.metrics.time_to_goal_s)
+        .collect();
+    times.sort_by(f64::total_cmp);
+    if !times.is_empty() {
+        eprintln!(
+            "  time to the goal: mean {:.2} s, median {:.2} s, 90th percentile {:.2} s ({} flights)",
+            times.iter().sum::<f64>() / times.len() as f64,
+            times[times.len() / 2],
+            times[(times.len() * 9 / 10).min(times.len() - 1)],
+            times.len()
+        );
+    }
     let apart = |m: f64| runs.iter().filter(|r| r.off_slot_m > m).count();
     eprintln!(
         "  follower furthest from its (clear) slot at landing: {}; flights that landed with a follower \

@@ -449,6 +449,12 @@ pub mod tuning {
     pub const LOOKAHEAD_M: f64 = 1.0;
     /// Step along the centre line when checking it is clear (m).
     pub const LINE_STEP_M: f64 = 0.05;
+    /// Beside the posts a reference keeps this far from the gate's line
+    /// (m), on its own side: a drone holds its reference only to within its
+    /// tracking error (millimetres in simulation, a few centimetres on a
+    /// Crazyflie, more just after the reference stops), so a reference held
+    /// on the line itself has its drone cross the line beside the post.
+    pub const LINE_MARGIN_M: f64 = 0.05;
     /// A follower not yet through the gate in a column aims this far along
     /// the leader's trail past its nearest point (m): about a tracking lag
     /// at a soft swarm's cruise, so it keeps to the trail round bends.

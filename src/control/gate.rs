@@ -11,8 +11,8 @@
 //! pure (positions in, waypoints and slot offsets out).
 
 use super::config::tuning::{
-    ARRIVE_M, BEFORE_M, LINE_STEP_M, LOOKAHEAD_M, STILL_MPS, TRAIL_AHEAD_M, TRAIL_JOIN_SEPARATIONS,
-    WAYPOINT_SLACK_M,
+    ARRIVE_M, BEFORE_M, LINE_MARGIN_M, LINE_STEP_M, LOOKAHEAD_M, STILL_MPS, TRAIL_AHEAD_M,
+    TRAIL_JOIN_SEPARATIONS, WAYPOINT_SLACK_M,
 };
 use super::config::ControlConfig;
 use super::trail::Trail;
@@ -315,11 +315,20 @@ impl GatePassage {
     /// keeps only the length of its part along the line, turned toward the
     /// opening, so the drone slides toward it instead of passing round a post
     /// (a step along the line away from the opening would take it round the
-    /// post's far side).
+    /// post's far side). Beside the posts a step that would come within
+    /// `LINE_MARGIN_M` of the line keeps its distance from the line and its
+    /// part along it, so the drone, which holds its reference only to within
+    /// its tracking error, does not cross either.
     pub fn keep_between(&self, from: Vector2<f64>, to: Vector2<f64>) -> Vector2<f64> {
         let (s0, s1) = (self.progress_m(from), self.progress_m(to));
         if (s0 < 0.0) == (s1 < 0.0) {
-            return to;
+            let closer = s1.abs() < s0.abs() && s1.abs() < LINE_MARGIN_M;
+            let beside = (to - self.centre).dot(&self.along).abs() > self.half_span_m;
+            return if closer && beside {
+                to - self.normal * (s1 - s0)
+            } else {
+                to
+            };
         }
         let u = (s0 / (s0 - s1)).clamp(0.0, 1.0);
         let at = from + (to - from) * u;
@@ -755,6 +764,30 @@ mod tests {
         assert!((kept - v(-0.01, -0.91)).norm() < 1e-12, "{kept:?}");
         let kept = p.keep_between(v(0.01, 1.0), v(-0.02, 1.04));
         assert!((kept - v(0.01, 0.96)).norm() < 1e-12, "{kept:?}");
+    }
+
+    #[test]
+    fn a_step_beside_a_post_keeps_its_distance_from_the_line() {
+        // The gate of `plan_with` (posts at y = ±0.8 on x = 0, crossed in
+        // +x); LINE_MARGIN_M is 0.05 m.
+        let p = plan_with(&[]);
+        let v = |x, y| Vector2::new(x, y);
+        let near = |a: Vector2<f64>, b: Vector2<f64>| (a - b).norm() < 1e-12;
+        // Beside the upper post, into the margin: the distance from the line
+        // is kept, and the part along it (here outward) as it was.
+        let kept = p.keep_between(v(-0.06, 1.0), v(-0.03, 1.02));
+        assert!(near(kept, v(-0.06, 1.02)), "{kept:?}");
+        // Already in the margin, no closer; beyond the gate beside the lower
+        // post, the same.
+        let kept = p.keep_between(v(-0.02, 1.0), v(-0.01, 0.99));
+        assert!(near(kept, v(-0.02, 0.99)), "{kept:?}");
+        let kept = p.keep_between(v(0.04, -1.0), v(0.02, -1.01));
+        assert!(near(kept, v(0.04, -1.01)), "{kept:?}");
+        // Not closer than the margin, moving away from the line, or in the
+        // opening: unchanged.
+        assert_eq!(p.keep_between(v(-0.2, 1.0), v(-0.17, 1.0)), v(-0.17, 1.0));
+        assert_eq!(p.keep_between(v(-0.03, 1.0), v(-0.04, 1.0)), v(-0.04, 1.0));
+        assert_eq!(p.keep_between(v(-0.06, 0.3), v(-0.03, 0.3)), v(-0.03, 0.3));
     }
 
     #[test]

@@ -111,7 +111,9 @@ pub fn violation_m(p: Vector2<f64>, discs: &[Disc]) -> f64 {
 /// cap the step at `max_speed_mps · dt_s`, push it out of every disc along
 /// the line from the disc's centre (alternating with the fence a few times),
 /// clamp into the fence. A non-finite candidate holds `prev_m`; so does a
-/// case with no safe point nearby, when `prev_m` is the less unsafe one.
+/// case with no safe point nearby, when `prev_m` is the less unsafe one,
+/// unless the capped step goes no deeper into any disc than `prev_m` was
+/// (then it is taken as it is).
 pub fn safe_target(
     prev_m: Vector2<f64>,
     candidate_m: Vector2<f64>,
@@ -130,6 +132,7 @@ pub fn safe_target(
     if n > max_step && n > 0.0 {
         p = prev_m + step * (max_step / n);
     }
+    let capped = p;
     for _ in 0..4 {
         p = fence.clamp(p);
         let mut moved = false;
@@ -156,7 +159,16 @@ pub fn safe_target(
     }
     let bad = violation_m(p, discs);
     if bad > 1e-9 && violation_m(prev_m, discs) < bad {
-        return prev_m;
+        // No safe point nearby (wedged between overlapping discs): the
+        // capped step as it is, where it goes no deeper into any disc than
+        // `prev_m` was, so two drones inside each other's discs in a narrow
+        // gap can still slide along it instead of holding each other there.
+        let raw = fence.clamp(capped);
+        let no_deeper = discs.iter().all(|d| {
+            let depth = |q: Vector2<f64>| d.radius_m - (q - d.centre_m).norm();
+            depth(raw) <= depth(prev_m).max(0.0) + 1e-12
+        });
+        return if no_deeper { raw } else { prev_m };
     }
     p
 }
@@ -329,6 +341,27 @@ mod tests {
         assert!((v - Vector2::new(0.4, -0.1)).norm() < 1e-12, "{v:?}");
         let v = f.brake_velocity(Vector2::new(0.7, 0.0), Vector2::new(-1.0, 0.5), 2.0);
         assert_eq!(v, Vector2::new(-1.0, 0.5));
+    }
+
+    #[test]
+    fn a_target_wedged_between_two_discs_may_slide_no_deeper_into_either() {
+        let f = Fence::new(&arena(), 0.1, 0.3, 1.0);
+        // Inside both: a drone's disc above (0.03 m deep) and a person's
+        // keep-out below (0.05 m). Pushing a step out of one puts it deeper
+        // into the other (0.063 m after the alternation), so no safe point
+        // is near; a step along the wedge that goes no deeper into either is
+        // taken as it is, instead of holding the target there.
+        let disc = |x: f64, y: f64, r: f64| Disc {
+            centre_m: Vector2::new(x, y),
+            radius_m: r,
+        };
+        let wedge = [disc(0.0, 0.21, 0.24), disc(0.0, -0.49, 0.54)];
+        let prev = Vector2::new(0.0, 0.0);
+        let along = Vector2::new(0.01, 0.0);
+        assert_eq!(safe_target(prev, along, 1.0, 0.8, &wedge, &f), along);
+        // A step deeper into one of them is still held.
+        let deeper = Vector2::new(0.01, 0.005);
+        assert_eq!(safe_target(prev, deeper, 1.0, 0.8, &wedge, &f), prev);
     }
 
     #[test]
