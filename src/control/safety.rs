@@ -99,12 +99,16 @@ pub struct Disc {
     pub radius_m: f64,
 }
 
+impl Disc {
+    /// How deep `p` is inside the disc (negative outside).
+    pub fn depth_m(&self, p: Vector2<f64>) -> f64 {
+        self.radius_m - (p - self.centre_m).norm()
+    }
+}
+
 /// How deep `p` is inside the deepest disc (0 when clear of all).
 pub fn violation_m(p: Vector2<f64>, discs: &[Disc]) -> f64 {
-    discs
-        .iter()
-        .map(|d| d.radius_m - (p - d.centre_m).norm())
-        .fold(0.0, f64::max)
+    discs.iter().map(|d| d.depth_m(p)).fold(0.0, f64::max)
 }
 
 /// Make `candidate` safe, starting from the previous (safe) target `prev_m`:
@@ -164,10 +168,9 @@ pub fn safe_target(
         // `prev_m` was, so two drones inside each other's discs in a narrow
         // gap can still slide along it instead of holding each other there.
         let raw = fence.clamp(capped);
-        let no_deeper = discs.iter().all(|d| {
-            let depth = |q: Vector2<f64>| d.radius_m - (q - d.centre_m).norm();
-            depth(raw) <= depth(prev_m).max(0.0) + 1e-12
-        });
+        let no_deeper = discs
+            .iter()
+            .all(|d| d.depth_m(raw) <= d.depth_m(prev_m).max(0.0) + 1e-12);
         return if no_deeper { raw } else { prev_m };
     }
     p

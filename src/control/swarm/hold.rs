@@ -83,9 +83,9 @@ impl SwarmController {
     /// of the drone's onboard integral (`onboard.per_s` × the estimate), so
     /// the drone settles on the reference instead of overshooting it; then
     /// made safe from the reference (`pulled`: the gate's line, keep-out
-    /// discs, fence). Where
-    /// that brings two setpoints nearer than `min_drone_gap_floor_m`, both
-    /// drop the pull this tick (their references are kept apart).
+    /// discs, fence). Where that brings two setpoints nearer than
+    /// `min_drone_gap_floor_m`, both drop the pull this tick (their
+    /// references are kept apart).
     pub(super) fn compensate(&mut self, inp: &TickInput, fence: &Fence) {
         let ratio = self.onboard.per_s;
         let n = self.followers.len() + 1;
