@@ -53,6 +53,12 @@ pub struct SearchConfig {
     /// Rounds of local refinement (±step along each parameter, the step
     /// halving when no move improves).
     pub refine_rounds: usize,
+    /// Where that found no set meeting every constraint: this many more
+    /// coarse points (the Halton sequence continued), then the refinement
+    /// again from the best of all. A scenario with a narrow feasible region
+    /// (two people close together on each side of the gate) is searched
+    /// harder instead of left without a justified set.
+    pub retry_coarse: usize,
 }
 
 impl SearchConfig {
@@ -61,12 +67,14 @@ impl SearchConfig {
         seeds: 2,
         coarse: 12,
         refine_rounds: 3,
+        retry_coarse: 24,
     };
     /// `--quick`: for tests.
     pub const QUICK: SearchConfig = SearchConfig {
         seeds: 1,
         coarse: 3,
         refine_rounds: 1,
+        retry_coarse: 0,
     };
 }
 
@@ -379,52 +387,38 @@ fn size_metrics<'a>(
 }
 
 /// Search the box of `kind` for the parameters of `scene`: coarse Halton
-/// candidates (and the box's centre), then local refinement around the best.
-/// `seed` picks the flights' seeds and the coarse points.
+/// candidates (and the box's centre), then local refinement around the best;
+/// where that meets no constraint set, more coarse points and refinement
+/// again (`SearchConfig::retry_coarse`). `seed` picks the flights' seeds and
+/// the coarse points.
 pub fn tune(scene: &Scene, kind: Option<SceneKind>, search: SearchConfig, seed: u64) -> Tuned {
     let b = safe_box(kind);
     let seeds: Vec<u64> = (0..u64::from(search.seeds.max(1)))
         .map(|k| seed * 1000 + k + 1)
         .collect();
+    let mut evaluations = 0;
+    let mut eval = |us: &[[f64; 5]]| {
+        let cands: Vec<ImpedanceParams> = us.iter().map(|u| params_at(b, *u)).collect();
+        evaluations += cands.len();
+        evaluate_all(scene, kind, &cands, &seeds)
+    };
+    let halton_from = |first: usize, count: usize| -> Vec<[f64; 5]> {
+        (first as u64..(first + count) as u64)
+            .map(|i| halton(seed * 97 + i + 1))
+            .collect()
+    };
     let mut points: Vec<[f64; 5]> = vec![[0.5; 5]];
-    points.extend((0..search.coarse as u64).map(|i| halton(seed * 97 + i + 1)));
-    let cands: Vec<ImpedanceParams> = points.iter().map(|u| params_at(b, *u)).collect();
-    let evals = evaluate_all(scene, kind, &cands, &seeds);
-    let mut evaluations = evals.len();
+    points.extend(halton_from(0, search.coarse));
+    let evals = eval(&points);
     // The centre (points[0]) first, then any coarse point that beats it.
     let (mut best_u, mut best) = (points[0], evals[0].clone());
-    for (u, e) in points.iter().zip(evals) {
-        if e.better_than(&best) {
-            best_u = *u;
-            best = e;
-        }
-    }
-    let mut step = 0.25;
-    for _ in 0..search.refine_rounds {
-        let mut moves: Vec<[f64; 5]> = Vec::new();
-        for k in 0..5 {
-            for sign in [-1.0, 1.0] {
-                let mut u = best_u;
-                u[k] = (u[k] + sign * step).clamp(0.0, 1.0);
-                if u != best_u {
-                    moves.push(u);
-                }
-            }
-        }
-        let cands: Vec<ImpedanceParams> = moves.iter().map(|u| params_at(b, *u)).collect();
-        let evals = evaluate_all(scene, kind, &cands, &seeds);
-        evaluations += evals.len();
-        let mut improved = false;
-        for (u, e) in moves.into_iter().zip(evals) {
-            if e.better_than(&best) {
-                best = e;
-                best_u = u;
-                improved = true;
-            }
-        }
-        if !improved {
-            step /= 2.0;
-        }
+    better_of(&mut best_u, &mut best, points.into_iter().zip(evals));
+    refine(&mut best_u, &mut best, search.refine_rounds, &mut eval);
+    if !best.feasible() && search.retry_coarse > 0 {
+        let more = halton_from(search.coarse, search.retry_coarse);
+        let evals = eval(&more);
+        better_of(&mut best_u, &mut best, more.into_iter().zip(evals));
+        refine(&mut best_u, &mut best, search.refine_rounds, &mut eval);
     }
     let flights = evaluations * FOLLOWERS.len() * seeds.len();
     Tuned {
@@ -432,6 +426,50 @@ pub fn tune(scene: &Scene, kind: Option<SceneKind>, search: SearchConfig, seed: 
         seeds,
         evaluations,
         flights,
+    }
+}
+
+/// Take the first candidate better than `best` in order, and each better
+/// than that after it.
+fn better_of(
+    best_u: &mut [f64; 5],
+    best: &mut Evaluation,
+    candidates: impl IntoIterator<Item = ([f64; 5], Evaluation)>,
+) {
+    for (u, e) in candidates {
+        if e.better_than(best) {
+            *best_u = u;
+            *best = e;
+        }
+    }
+}
+
+/// Rounds of ±step moves along each parameter from `best_u`, the step
+/// halving when no move improves.
+fn refine(
+    best_u: &mut [f64; 5],
+    best: &mut Evaluation,
+    rounds: usize,
+    eval: &mut impl FnMut(&[[f64; 5]]) -> Vec<Evaluation>,
+) {
+    let mut step = 0.25;
+    for _ in 0..rounds {
+        let mut moves: Vec<[f64; 5]> = Vec::new();
+        for k in 0..5 {
+            for sign in [-1.0, 1.0] {
+                let mut u = *best_u;
+                u[k] = (u[k] + sign * step).clamp(0.0, 1.0);
+                if u != *best_u {
+                    moves.push(u);
+                }
+            }
+        }
+        let evals = eval(&moves);
+        let before = best.clone();
+        better_of(best_u, best, moves.into_iter().zip(evals));
+        if *best == before {
+            step /= 2.0;
+        }
     }
 }
 

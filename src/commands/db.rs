@@ -222,9 +222,10 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
                     Provenance {
                         method: format!(
                             "simulate: coarse-to-fine search of the Table 1 box ({} Halton \
-                             points and the centre, {} rounds of ±step refinement), search \
-                             seed {}",
-                            search.coarse, search.refine_rounds, args.seed
+                             points and the centre, {} rounds of ±step refinement; where no \
+                             set met every constraint, {} more Halton points and the \
+                             refinement again), search seed {}",
+                            search.coarse, search.refine_rounds, search.retry_coarse, args.seed
                         ),
                         followers: dbtune::FOLLOWERS.to_vec(),
                         seeds: t.seeds.clone(),

@@ -19,7 +19,7 @@ use super::config::tuning::{
     STILL_MPS, SWEEP_S, SWEEP_STEPS,
 };
 use super::config::ControlConfig;
-use super::nav::{Blocker, NavGrid};
+use super::nav::{Blocker, NavGrid, Wall};
 use super::safety::Fence;
 use super::ObstacleView;
 use crate::params::ObstacleKind;
@@ -120,6 +120,9 @@ pub struct LeaderInput<'a> {
     /// braking toward it.
     pub waypoint: bool,
     pub fence: &'a Fence,
+    /// Lines no way may cross: a gate's line beside its posts, which the
+    /// safety stage never lets a drone cross (`GatePassage::keep_between`).
+    pub walls: &'a [Wall],
 }
 
 /// The leader's planner memory.
@@ -270,16 +273,19 @@ impl LeaderPlanner {
         self.planned_at_s = inp.t_s;
         self.planned_goal_m = inp.goal_m;
         fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_WIDE_M, false);
-        self.nav_wide.plan(inp.fence, &self.blockers, inp.goal_m);
+        self.nav_wide
+            .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
         fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_TIGHT_M, false);
-        self.nav_tight.plan(inp.fence, &self.blockers, inp.goal_m);
+        self.nav_tight
+            .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
         // A squeeze through a narrow passage only where the margins leave no
         // way at all.
         self.passage_planned = inp.obstacles.iter().any(|o| o.room_m.is_finite())
             && !self.nav_tight.reachable(inp.pos_m);
         if self.passage_planned {
             fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_TIGHT_M, true);
-            self.nav_passage.plan(inp.fence, &self.blockers, inp.goal_m);
+            self.nav_passage
+                .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
         }
     }
 
@@ -412,6 +418,7 @@ pub(crate) mod tests {
             obstacles,
             speed_cap_mps: 1.0,
             waypoint: false,
+            walls: &[],
         }
     }
 

@@ -15,6 +15,7 @@ use super::config::tuning::{
     TRAIL_JOIN_SEPARATIONS, WAYPOINT_SLACK_M,
 };
 use super::config::ControlConfig;
+use super::nav::Wall;
 use super::trail::Trail;
 use super::ObstacleView;
 use crate::scene::Gate;
@@ -339,6 +340,24 @@ impl GatePassage {
         from - self.along * ((to - from).dot(&self.along).abs() * lateral.signum())
     }
 
+    /// The gate's line beside each post, from the post's centre outward
+    /// `reach_m` along the line: what `keep_between` never lets a drone
+    /// cross, as walls for the leader's planner, so that its way neither
+    /// goes round a post's outside nor, once across, back round the gate.
+    pub fn walls(&self, reach_m: f64) -> [Wall; 2] {
+        self.posts.map(|post| {
+            let out = if (post - self.centre).dot(&self.along) >= 0.0 {
+                self.along
+            } else {
+                -self.along
+            };
+            Wall {
+                from_m: post,
+                to_m: post + out * reach_m,
+            }
+        })
+    }
+
     /// How folded the formation is with the leader at `leader` (0: the ring,
     /// 1: the column block), eased in and out.
     pub fn fold(&self, leader: Vector2<f64>) -> f64 {
@@ -601,6 +620,38 @@ mod tests {
         assert_eq!(p.fold(Vector2::new(-p.approach_m, 0.0)), 1.0);
         assert_eq!(p.fold(Vector2::new(p.hold_m, 0.0)), 1.0);
         assert_eq!(p.fold(Vector2::new(p.hold_m + p.ramp_m, 0.0)), 0.0);
+    }
+
+    #[test]
+    fn the_walls_run_from_each_post_outward_along_the_line() {
+        let cfg = ControlConfig::default();
+        let mut ring = Vec::new();
+        slot_offsets(2, 0.4, &mut ring);
+        // An oblique gate: posts at (0.3, 0.6) and (-0.3, -0.6).
+        let g = Gate {
+            posts: [[0.3, 0.6], [-0.3, -0.6]],
+            post_radius: 0.05,
+        };
+        let p = GatePassage::plan(
+            &g,
+            Vector2::new(-2.0, 0.5),
+            Vector2::new(2.0, -0.5),
+            &ring,
+            0.4,
+            &cfg,
+            &[],
+        )
+        .unwrap()
+        .unwrap();
+        let walls = p.walls(5.0);
+        for (w, post) in walls.iter().zip(g.posts) {
+            let post = Vector2::new(post[0], post[1]);
+            assert_eq!(w.from_m, post);
+            assert!(((w.to_m - w.from_m).norm() - 5.0).abs() < 1e-12);
+            // On the line, and away from the opening.
+            assert!(p.progress_m(w.to_m).abs() < 1e-12);
+            assert!((w.to_m - p.centre).norm() > (post - p.centre).norm() + 4.9);
+        }
     }
 
     #[test]

@@ -39,13 +39,16 @@
 //!    takes the GNRON form so an obstacle beside the goal cannot hold the
 //!    leader off it. The attraction points at the goal when it is in sight,
 //!    else at the carrot of a wavefront planner (`nav`) over the inflated
-//!    obstacles (moving ones swept 2 s ahead), so pockets are not local
-//!    minima; a stall detector flips the circulation and wall-follows as a
+//!    obstacles (moving ones swept 2 s ahead) and the gate's line beside
+//!    its posts (a wall: no drone crosses it there), so pockets are not
+//!    local minima and, once across, the way never leads back round the
+//!    gate; a stall detector flips the circulation and wall-follows as a
 //!    last resort. Speed: cruise cap (1 m/s) × the waiting factor (3),
 //!    0.5 m/s near people, braking to the goal (≤ √(1.2·a·dist),
 //!    ≤ 1.5·dist); acceleration ≤ 2.5 m/s². Like a follower's, its step
 //!    never crosses the gate's line beside a post (it slides along the
-//!    line toward the opening).
+//!    line toward the opening), before the safety stage and again after
+//!    it, whose push out of a disc could carry it over.
 //! 2. **Followers** (`impedance`, `formation`, `gate`): slots on rings
 //!    around the leader (radius c, the retrieved separation; turned or
 //!    shrunk at take-off by `placement`), folded into columns that fit
@@ -64,7 +67,8 @@
 //!    drone's disc in the way (on a free side; an obstacle together with
 //!    the still obstacles nearly touching it, as one group, keeping the side
 //!    taken round still ones; a gate post alone), through the gate's mouth
-//!    and never across the gate's line beside a post.
+//!    and never across the gate's line beside a post (checked again after the
+//!    safety stage, as for the leader).
 //! 3. **Pace and waiting**: the leader cruises at `pace_c_per_rad` · c ·
 //!    √(k/m) (at most 1 m/s), so the steady trail F·v/k shrinks with k and
 //!    m and grows with F. It waits for a follower lagging more than

@@ -1,6 +1,7 @@
 //! The leader's way around concave traps: a wavefront (distance-to-goal)
 //! field on a coarse occupancy grid of the geofenced arena, obstacles
-//! inflated by their keep-out radius, and a "carrot" — the farthest point
+//! inflated by their keep-out radius and walls (a gate's line beside its
+//! posts) two cells thick, and a "carrot" — the farthest point
 //! along the field's descent that the leader can see in a straight line. The
 //! APF's unit attraction points at the carrot instead of the goal whenever
 //! the goal itself is out of sight, so pockets formed by obstacles, posts and
@@ -25,6 +26,15 @@ pub struct Blocker {
     pub radius_m: f64,
 }
 
+/// A segment no way may cross (a gate's line beside its posts): the cells
+/// within one cell of it are blocked, a band two cells wide that no step
+/// between neighbouring cells, diagonal ones included, can jump.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wall {
+    pub from_m: Vector2<f64>,
+    pub to_m: Vector2<f64>,
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct NavGrid {
     origin: Vector2<f64>,
@@ -42,9 +52,15 @@ impl NavGrid {
         Self::default()
     }
 
-    /// Rebuild the occupancy of `fence` from `blockers` and the distance
-    /// field toward `goal_m`.
-    pub fn plan(&mut self, fence: &Fence, blockers: &[Blocker], goal_m: Vector2<f64>) {
+    /// Rebuild the occupancy of `fence` from `blockers` and `walls`, and the
+    /// distance field toward `goal_m`.
+    pub fn plan(
+        &mut self,
+        fence: &Fence,
+        blockers: &[Blocker],
+        walls: &[Wall],
+        goal_m: Vector2<f64>,
+    ) {
         let span = fence.max_m - fence.min_m;
         let cell = CELL_M.max(span.max() / MAX_CELLS_PER_AXIS as f64).max(1e-3);
         self.origin = fence.min_m;
@@ -61,6 +77,18 @@ impl NavGrid {
             for iy in y0..=y1 {
                 for ix in x0..=x1 {
                     if (self.centre(ix, iy) - b.centre_m).norm() < r {
+                        self.blocked[iy * self.nx + ix] = true;
+                    }
+                }
+            }
+        }
+        for w in walls {
+            let lo = w.from_m.inf(&w.to_m) - Vector2::repeat(cell);
+            let hi = w.from_m.sup(&w.to_m) + Vector2::repeat(cell);
+            let ((x0, y0), (x1, y1)) = (self.cell_of(lo), self.cell_of(hi));
+            for iy in y0..=y1 {
+                for ix in x0..=x1 {
+                    if distance_to_segment(self.centre(ix, iy), w) < cell {
                         self.blocked[iy * self.nx + ix] = true;
                     }
                 }
@@ -223,6 +251,17 @@ impl NavGrid {
     }
 }
 
+fn distance_to_segment(p: Vector2<f64>, w: &Wall) -> f64 {
+    let d = w.to_m - w.from_m;
+    let len2 = d.norm_squared();
+    let u = if len2 > 0.0 {
+        ((p - w.from_m).dot(&d) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (w.from_m + d * u)).norm()
+}
+
 const NEIGHBOURS: [(i64, i64); 8] = [
     (1, 0),
     (-1, 0),
@@ -256,7 +295,7 @@ mod tests {
     fn goal_in_sight_is_its_own_carrot() {
         let mut g = NavGrid::new();
         let goal = Vector2::new(1.5, 0.0);
-        g.plan(&fence(), &[], goal);
+        g.plan(&fence(), &[], &[], goal);
         assert_eq!(g.carrot(Vector2::new(-1.5, 0.0), goal), Some(goal));
     }
 
@@ -271,7 +310,7 @@ mod tests {
             .collect();
         let mut g = NavGrid::new();
         let goal = Vector2::new(1.5, -1.5);
-        g.plan(&fence(), &wall, goal);
+        g.plan(&fence(), &wall, &[], goal);
         let p = Vector2::new(-1.5, -1.5);
         let c = g.carrot(p, goal).unwrap();
         assert!(
@@ -294,7 +333,41 @@ mod tests {
             .collect();
         let mut g = NavGrid::new();
         let goal = Vector2::new(1.5, 1.5);
-        g.plan(&fence(), &ring, goal);
+        g.plan(&fence(), &ring, &[], goal);
         assert_eq!(g.carrot(Vector2::zeros(), goal), None);
+    }
+
+    #[test]
+    fn a_wall_is_never_crossed_and_its_end_is_gone_round() {
+        // Oblique walls (no step along the grid's axes follows them) from
+        // (0.2, 0.5) out past the fence, with a way round their inner end
+        // only: none from the start on one side to a goal on the other
+        // crosses, and both fields say so (cost and carrot).
+        let mut g = NavGrid::new();
+        let goal = Vector2::new(1.5, -1.0);
+        let p = Vector2::new(-1.5, -1.0);
+        for dir in [Vector2::new(-0.3, -1.0), Vector2::new(0.6, -1.0)] {
+            let w = Wall {
+                from_m: Vector2::new(0.2, 0.5),
+                to_m: Vector2::new(0.2, 0.5) + dir.normalize() * 5.0,
+            };
+            g.plan(&fence(), &[], &[w], goal);
+            let way = g.cost_m(p).expect("a way round the wall's end");
+            assert!(
+                way > (goal - p).norm() + 0.5,
+                "goes round, not through: {way}"
+            );
+            let c = g.carrot(p, goal).unwrap();
+            assert!(c.y > -0.9 && c != goal, "heads for the wall's end: {c:?}");
+            assert!(g.visible(p, c) && !g.visible(p, goal));
+        }
+        // A wall across the whole fence leaves no way at all.
+        let across = Wall {
+            from_m: Vector2::new(0.3, -3.0),
+            to_m: Vector2::new(-0.4, 3.0),
+        };
+        g.plan(&fence(), &[], &[across], goal);
+        assert_eq!(g.cost_m(p), None);
+        assert_eq!(g.carrot(p, goal), None);
     }
 }

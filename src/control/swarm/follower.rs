@@ -158,7 +158,7 @@ impl SwarmController {
             cfg.safety_speed_mps,
         );
         let step = self.between_posts(prev.p, prev.p + v * dt);
-        let p = safety::safe_target(prev.p, step, dt, cfg.safety_speed_mps, &self.discs, fence);
+        let p = self.safe_step(prev.p, step, dt, fence);
         // How far the reference is from where its link puts it, beyond the
         // deflection around obstacles: what the leader waits for.
         self.lag_m[i] = (p - slot_m - defl.offset_m()).norm();

@@ -47,6 +47,10 @@ impl SwarmController {
         let prev = self.leader;
         self.watch_stuck(dt);
 
+        // The gate's line beside the posts, across the whole fence.
+        let reach_m = (fence.max_m - fence.min_m).norm();
+        let walls = self.gate.as_ref().map(|g| g.walls(reach_m));
+        let walls = walls.as_ref().map_or(&[][..], |w| &w[..]);
         let cap = wait_cap(
             &self.params,
             &cfg,
@@ -66,6 +70,7 @@ impl SwarmController {
                 obstacles: inp.obstacles,
                 speed_cap_mps: cap,
                 fence,
+                walls,
             },
         );
         // The planned velocity is the state (acceleration-limited); the
@@ -91,7 +96,7 @@ impl SwarmController {
         // still does not cross the gate's line beside a post: as for a
         // follower, such a step slides along the line toward the opening.
         let step = self.between_posts(prev.p, prev.p + v * dt);
-        let p = safety::safe_target(prev.p, step, dt, cfg.safety_speed_mps, &self.discs, fence);
+        let p = self.safe_step(prev.p, step, dt, fence);
         let v_new = (p - prev.p) / dt;
         self.leader = Ref { p, v: v_new };
     }

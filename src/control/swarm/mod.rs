@@ -373,6 +373,37 @@ impl SwarmController {
         self.gate.as_ref().map_or(to, |g| g.keep_between(from, to))
     }
 
+    /// A reference's step from `from` to `step` (already kept between the
+    /// posts) made safe (`safety::safe_target` with this tick's discs), and
+    /// then kept between the posts again: the push out of a neighbour's disc
+    /// can carry a reference beside a post across the gate's line (a
+    /// follower crept over it 0.4 m beside a post, pushed 2 mm a tick by
+    /// the disc of a drone closing in on it). Where that second keep would
+    /// put it deeper into a disc than `from` is, it holds at `from`.
+    fn safe_step(
+        &self,
+        from: Vector2<f64>,
+        step: Vector2<f64>,
+        dt: f64,
+        fence: &Fence,
+    ) -> Vector2<f64> {
+        let speed = self.cfg.safety_speed_mps;
+        let p = safety::safe_target(from, step, dt, speed, &self.discs, fence);
+        let kept = fence.clamp(self.between_posts(from, p));
+        if kept == p {
+            return p;
+        }
+        let no_deeper = self
+            .discs
+            .iter()
+            .all(|d| d.depth_m(kept) <= d.depth_m(from).max(0.0) + 1e-12);
+        if no_deeper {
+            kept
+        } else {
+            from
+        }
+    }
+
     /// Drone `i`'s reference, [leader, followers…] (0 = the leader).
     fn drone_ref(&self, i: usize) -> Ref {
         if i == 0 {

@@ -557,3 +557,46 @@ fn drones_trading_sides_are_not_sent_through_each_other() {
     ctl.keep_paths_apart(1.0 / 48.0);
     assert_eq!((ctl.leader, ctl.followers[0]), before);
 }
+
+#[test]
+fn a_push_out_of_a_disc_never_carries_a_reference_across_the_line_beside_a_post() {
+    let gate = Gate {
+        posts: [[0.0, 0.5], [0.0, -0.5]],
+        post_radius: 0.05,
+    };
+    let mut ctl = SwarmController::new(
+        SOFT,
+        2,
+        ControlConfig::default(),
+        Vector2::new(-1.5, 0.0),
+        1.0,
+    )
+    .unwrap()
+    .with_gate(&gate, Vector2::new(1.5, 0.0), &[])
+    .unwrap();
+    let fence = Fence::new(&arena(), 0.05, 0.3, 1.0);
+    let dt = 1.0 / 48.0;
+    let speed = ctl.config().safety_speed_mps;
+    let progress = |c: &SwarmController, p: Vector2<f64>| c.gate().unwrap().progress_m(p);
+    // A reference 2 cm before the line, 0.4 m beside the lower post, steps
+    // into a neighbour's disc that reaches up to the line: pushed out of
+    // the disc, it would land on the line's far side.
+    for y in [-0.9, 0.0] {
+        let from = Vector2::new(-0.02, y);
+        let step = Vector2::new(-0.021, y);
+        ctl.discs = vec![Disc {
+            centre_m: Vector2::new(-0.40, y),
+            radius_m: 0.40,
+        }];
+        let pushed = safety::safe_target(from, step, dt, speed, &ctl.discs, &fence);
+        assert!(progress(&ctl, pushed) >= 0.0, "the case is one: {pushed:?}");
+        let p = ctl.safe_step(from, step, dt, &fence);
+        if y == 0.0 {
+            // In the opening the push stands.
+            assert_eq!(p, pushed);
+        } else {
+            assert!(progress(&ctl, p) < 0.0, "crossed beside the post: {p:?}");
+            assert!(ctl.discs[0].depth_m(p) <= ctl.discs[0].depth_m(from) + 1e-12);
+        }
+    }
+}
