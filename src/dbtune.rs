@@ -15,6 +15,8 @@
 //!   little for time to goal.
 //! - hard (stands): a tight formation (RMS slot error in the cruise), small
 //!   deflection, a short time to goal.
+//! - both: followers landing on their clear slots (each size's worst
+//!   landing beyond `report::LANDING_SLOT_M`, `report::landing`).
 
 use crate::flight::{self, FlightConfig};
 use crate::params::{ImpedanceParams, ObstacleKind, SafeRanges, SceneKind};
@@ -33,6 +35,9 @@ pub const WALK_DELAY_MAX_S: f64 = 1.0;
 /// Objective weights (per unit of each metric).
 /// Soft: 0.1 m more clearance is worth 0.2; 0.1 m more deflection 0.05;
 /// 1 m/s³ less RMS jerk 0.01; 10 s less to the goal 0.1.
+/// Both kinds: each 0.1 m a follower lands beyond [`report::LANDING_SLOT_M`]
+/// from its clear slot costs 0.2 (a link so soft it has not settled by the
+/// landing is not compliant but loose; the missions require the slot).
 const SOFT_CLEARANCE_PER_M: f64 = 2.0;
 const SOFT_DEFLECTION_PER_M: f64 = 0.5;
 const SOFT_JERK_PER_MPS3: f64 = 0.01;
@@ -42,6 +47,7 @@ const SOFT_TIME_PER_S: f64 = 0.01;
 const HARD_FORMATION_PER_M: f64 = 2.0;
 const HARD_DEFLECTION_PER_M: f64 = 0.5;
 const HARD_TIME_PER_S: f64 = 0.05;
+const LANDING_PER_M: f64 = 2.0;
 
 /// How hard the search looks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,6 +100,8 @@ pub struct SizeMetrics {
     pub max_speed_followers_mps: f64,
     pub mean_time_to_goal_s: f64,
     pub gate_misses: u32,
+    /// Worst flight's furthest follower from its clear slot at landing (m).
+    pub landing_off_slot_m: f64,
 }
 
 /// One candidate, judged.
@@ -137,7 +145,8 @@ pub const OBJECTIVE: &str = "constraints on every flight: goal reached, no colli
     >= 0.3 m from every person, every drone through the gate. Minimised: soft (people, mixed) \
     -2/m x the worst closest approach to a person - 0.5/m x mean deflection + 0.01 s^3/m x RMS \
     jerk + 0.01/s x time to goal; hard: 2/m x RMS slot error + 0.5/m x mean deflection + \
-    0.05/s x time to goal (means over the flights)";
+    0.05/s x time to goal; both + 2/m x (the worst follower's distance from its clear slot at \
+    landing - 0.15 m, if positive) (means over the flights and the swarm sizes)";
 
 /// The parameter box a scenario of `kind` is searched in (mixed: soft).
 fn safe_box(kind: Option<SceneKind>) -> &'static SafeRanges {
@@ -241,6 +250,7 @@ struct FlightResult {
     v_followers: f64,
     time_s: f64,
     gate_misses: u32,
+    landing_off_slot_m: f64,
 }
 
 fn fly_one(scene: &Scene, p: ImpedanceParams, followers: u32, seed: u64) -> FlightResult {
@@ -265,6 +275,7 @@ fn fly_one(scene: &Scene, p: ImpedanceParams, followers: u32, seed: u64) -> Flig
             v_followers: 0.0,
             time_s: f64::NAN,
             gate_misses: 0,
+            landing_off_slot_m: 0.0,
         };
     };
     let m = &f.metrics;
@@ -287,6 +298,7 @@ fn fly_one(scene: &Scene, p: ImpedanceParams, followers: u32, seed: u64) -> Flig
         v_followers: m.max_speed_followers_mps,
         time_s: m.time_to_goal_s.unwrap_or(f64::NAN),
         gate_misses: misses,
+        landing_off_slot_m: report::landing(&s, &f.outcome.trajectory).off_clear_slot_m,
     }
 }
 
@@ -295,28 +307,31 @@ fn fly_one(scene: &Scene, p: ImpedanceParams, followers: u32, seed: u64) -> Flig
 pub fn objective(kind: Option<SceneKind>, sizes: &[SizeMetrics]) -> f64 {
     let n = sizes.len().max(1) as f64;
     let mean = |f: fn(&SizeMetrics) -> f64| sizes.iter().map(f).sum::<f64>() / n;
-    match kind.map(SceneKind::range_kind) {
-        Some(ObstacleKind::Hard) => {
-            HARD_FORMATION_PER_M * mean(|s| s.formation_rms_m)
-                + HARD_DEFLECTION_PER_M * mean(|s| s.mean_deflection_m)
-                + HARD_TIME_PER_S * mean(|s| s.mean_time_to_goal_s)
+    let landing =
+        LANDING_PER_M * mean(|s| (s.landing_off_slot_m - report::LANDING_SLOT_M).max(0.0));
+    landing
+        + match kind.map(SceneKind::range_kind) {
+            Some(ObstacleKind::Hard) => {
+                HARD_FORMATION_PER_M * mean(|s| s.formation_rms_m)
+                    + HARD_DEFLECTION_PER_M * mean(|s| s.mean_deflection_m)
+                    + HARD_TIME_PER_S * mean(|s| s.mean_time_to_goal_s)
+            }
+            _ => {
+                let clearance = sizes
+                    .iter()
+                    .filter_map(|s| s.min_clearance_soft_m)
+                    .fold(f64::INFINITY, f64::min);
+                let clearance = if clearance.is_finite() {
+                    clearance
+                } else {
+                    0.0
+                };
+                -SOFT_CLEARANCE_PER_M * clearance
+                    - SOFT_DEFLECTION_PER_M * mean(|s| s.mean_deflection_m)
+                    + SOFT_JERK_PER_MPS3 * mean(|s| s.jerk_rms_mps3)
+                    + SOFT_TIME_PER_S * mean(|s| s.mean_time_to_goal_s)
+            }
         }
-        _ => {
-            let clearance = sizes
-                .iter()
-                .filter_map(|s| s.min_clearance_soft_m)
-                .fold(f64::INFINITY, f64::min);
-            let clearance = if clearance.is_finite() {
-                clearance
-            } else {
-                0.0
-            };
-            -SOFT_CLEARANCE_PER_M * clearance
-                - SOFT_DEFLECTION_PER_M * mean(|s| s.mean_deflection_m)
-                + SOFT_JERK_PER_MPS3 * mean(|s| s.jerk_rms_mps3)
-                + SOFT_TIME_PER_S * mean(|s| s.mean_time_to_goal_s)
-        }
-    }
 }
 
 /// Fly and judge a batch of candidates (all their flights in parallel).
@@ -383,6 +398,7 @@ fn size_metrics<'a>(
         max_speed_followers_mps: v.iter().map(|r| r.v_followers).fold(0.0, f64::max),
         mean_time_to_goal_s: mean(|r| r.time_s),
         gate_misses: v.iter().map(|r| r.gate_misses).sum(),
+        landing_off_slot_m: v.iter().map(|r| r.landing_off_slot_m).fold(0.0, f64::max),
     }
 }
 

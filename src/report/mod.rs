@@ -29,12 +29,14 @@
 mod closest;
 mod formation;
 mod gate;
+mod landing;
 mod metrics;
 mod plot;
 mod trajectory;
 
 pub use formation::{FormationMetrics, MANOEUVRE_MPS2, SETTLED_M};
 pub use gate::missed_gate;
+pub use landing::{landing, Landing, LANDING_SLOT_M, PERSON_CLEAR_M};
 pub use metrics::{
     goal_arrival_s, metrics, metrics_json, Metrics, AIRBORNE_MIN_Z_M, DRONE_CONTACT_M,
 };
