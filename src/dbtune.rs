@@ -25,8 +25,9 @@ use crate::scene::Scene;
 use rayon::prelude::*;
 use serde::Serialize;
 
-/// The closest a drone may come to a person in any tuning flight (m).
-pub const MIN_PERSON_CLEARANCE_M: f64 = 0.3;
+/// The closest a drone may come to a person in any tuning flight (m): the
+/// bound a landing slot is judged clear by, too (`report::PERSON_CLEAR_M`).
+pub const MIN_PERSON_CLEARANCE_M: f64 = report::PERSON_CLEAR_M;
 /// Follower counts every candidate is flown with (the paper: 2, then 4).
 pub const FOLLOWERS: [u32; 2] = [2, 4];
 /// A walking person sets off up to this much later on another seed (s).
