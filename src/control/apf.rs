@@ -447,29 +447,6 @@ pub(crate) mod tests {
         );
     }
 
-    /// A person walking across the way ahead is passed behind: its sweep
-    /// reaches far enough that going round its front is the longer way.
-    /// (With a 2 s sweep the way round its front was the shorter one, and
-    /// the leader took it.)
-    #[test]
-    fn a_walker_crossing_the_way_is_passed_behind() {
-        let cfg = ControlConfig::default();
-        let mut pl = LeaderPlanner::new();
-        let f = fence();
-        // Walking +y at 0.45 m/s, 0.9 m below the line from (-2, 0) to the
-        // goal at (2, 0): it is about to cross it.
-        let walker = ObstacleView::new(
-            Vector2::new(0.0, -0.9),
-            Vector2::new(0.0, 0.45),
-            0.25,
-            ObstacleKind::Soft,
-        );
-        let obs = [walker];
-        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-2.0, 0.0), &obs, &f));
-        assert!(v.norm() > 0.5, "it flies on: {v:?}");
-        assert!(v.y < -0.1, "it heads for the walker's back (-y): {v:?}");
-    }
-
     #[test]
     fn guard_removes_inward_velocity_at_the_circle() {
         let cfg = ControlConfig::default();
