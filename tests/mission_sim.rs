@@ -268,9 +268,10 @@ fn real_flight_room(seed: u64) -> Scene {
 /// Rooms like the paper's real flights (which lasted 12–17 s from take-off
 /// to landing), flown with the paper's soft set: every flight reaches the
 /// goal, keeps 0.3 m from every person (one walks across the way) and
-/// collides with nothing. The time to the goal is printed, with how many
-/// flights made it within 15 s (the pace target, not yet met on every
-/// room: a follower cut off by the walker is waited for). `MISSION_DUMP=DIR`
+/// collides with nothing, and half of them reach the goal within 15 s (the
+/// issue's pace target, held for the median: not yet met on every room, a
+/// follower cut off by the walker is waited for). The time to the goal is
+/// printed, with how many flights made it within 15 s. `MISSION_DUMP=DIR`
 /// writes the rooms.
 #[test]
 fn soft_swarms_fly_real_flight_rooms_safely() {
@@ -318,4 +319,9 @@ fn soft_swarms_fly_real_flight_rooms_safely() {
         times.last().copied().unwrap_or(f64::NAN),
     );
     assert!(bad.is_empty(), "{}", bad.join("\n"));
+    let median_s = times.get(times.len() / 2).copied().unwrap_or(f64::NAN);
+    assert!(
+        less(median_s, 15.0),
+        "median time to the goal {median_s:.1} s, not under 15 s"
+    );
 }

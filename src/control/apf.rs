@@ -50,7 +50,11 @@ fn perp(n: Vector2<f64>) -> Vector2<f64> {
 
 /// Speed cap at `p` from the soft obstacles around it: `soft_speed_mps`
 /// within `soft_slow_inner_m` of a soft surface, `cruise_mps` beyond
-/// `soft_slow_outer_m`, linear between.
+/// `soft_slow_outer_m`, linear between. A person counts where it is or
+/// where it will be a `tracking_lag_s` later, whichever is nearer: a drone
+/// trails its reference by about that lag, so a cap read only where a
+/// walker is now let a drone the walker was coming up to fly 0.62 m/s
+/// within 0.6 m of it (`tests/control_kinematic.rs`).
 pub fn soft_speed_cap<'a>(
     cfg: &ControlConfig,
     p: Vector2<f64>,
@@ -60,7 +64,10 @@ pub fn soft_speed_cap<'a>(
     let d = near
         .into_iter()
         .filter(|o| o.kind == ObstacleKind::Soft)
-        .map(|o| (p - o.pos_m).norm() - o.radius_m)
+        .map(|o| {
+            let later = o.pos_m + o.vel_mps * cfg.tracking_lag_s;
+            (p - o.pos_m).norm().min((p - later).norm()) - o.radius_m
+        })
         .fold(f64::INFINITY, f64::min);
     let slow = cfg.soft_speed_mps.min(cruise_mps);
     let u = ((d - cfg.soft_slow_inner_m) / (cfg.soft_slow_outer_m - cfg.soft_slow_inner_m))
@@ -447,6 +454,29 @@ pub(crate) mod tests {
         );
     }
 
+    /// A person walking across the way ahead is passed behind: its sweep
+    /// reaches far enough that going round its front is the longer way.
+    /// (With a 2 s sweep the way round its front was the shorter one, and
+    /// the leader took it.)
+    #[test]
+    fn a_walker_crossing_the_way_is_passed_behind() {
+        let cfg = ControlConfig::default();
+        let mut pl = LeaderPlanner::new();
+        let f = fence();
+        // Walking +y at 0.45 m/s, 0.9 m below the line from (-2, 0) to the
+        // goal at (2, 0): it is about to cross it.
+        let walker = ObstacleView::new(
+            Vector2::new(0.0, -0.9),
+            Vector2::new(0.0, 0.45),
+            0.25,
+            ObstacleKind::Soft,
+        );
+        let obs = [walker];
+        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-2.0, 0.0), &obs, &f));
+        assert!(v.norm() > 0.5, "it flies on: {v:?}");
+        assert!(v.y < -0.1, "it heads for the walker's back (-y): {v:?}");
+    }
+
     #[test]
     fn guard_removes_inward_velocity_at_the_circle() {
         let cfg = ControlConfig::default();
@@ -473,6 +503,24 @@ pub(crate) mod tests {
         assert_eq!(
             soft_speed_cap(&cfg, Vector2::new(0.5, 0.0), 1.0, [&stand(0.0, 0.0)]),
             1.0
+        );
+        // A walker 1.0 m from p (no slow-down) that will be 0.5 m from it a
+        // tracking lag later caps the speed as a person standing there
+        // would; one walking away as a person where it is.
+        let p = Vector2::new(1.0 + 0.25, 0.0);
+        let mut w = h;
+        w.vel_mps = Vector2::new(0.5 / cfg.tracking_lag_s, 0.0);
+        let mut there = h;
+        there.pos_m = Vector2::new(0.5, 0.0);
+        assert!(
+            (soft_speed_cap(&cfg, p, 1.0, [&w]) - soft_speed_cap(&cfg, p, 1.0, [&there])).abs()
+                < 1e-12
+        );
+        assert!(soft_speed_cap(&cfg, p, 1.0, [&w]) < soft_speed_cap(&cfg, p, 1.0, [&h]));
+        w.vel_mps = -w.vel_mps;
+        assert_eq!(
+            soft_speed_cap(&cfg, p, 1.0, [&w]),
+            soft_speed_cap(&cfg, p, 1.0, [&h])
         );
     }
 }

@@ -392,9 +392,16 @@ pub mod tuning {
     /// (m): two cells of the planner's grid, so its field always gets through.
     pub const PASSAGE_WIDTH_M: f64 = 2.0 * CELL_M;
     /// A moving obstacle blocks the planner's grid along its next `SWEEP_S`
-    /// seconds of motion, sampled in `SWEEP_STEPS` discs.
-    pub const SWEEP_S: f64 = 2.0;
-    pub const SWEEP_STEPS: usize = 4;
+    /// seconds of motion (s), sampled in `SWEEP_STEPS` discs (one per
+    /// 0.5 s, so a walker's discs overlap up to 1.3 m/s). 6 s is about the
+    /// time a person walking at 0.45 m/s takes to cross the band a swarm
+    /// flies in (the formation's width 2c ≈ 1.4 m plus a person's keep-out
+    /// each side, ≈ 2.7 m): a shorter sweep leaves the way in front of a
+    /// walker open, and a leader that takes it is chased ahead of the
+    /// walker by its repulsion and turns back (2 s gave detours of 1.5–3 m
+    /// in the real-flight rooms of `tests/mission_sim.rs`).
+    pub const SWEEP_S: f64 = 6.0;
+    pub const SWEEP_STEPS: usize = 12;
     /// The roomy way is taken unless it is longer than this × the tight way + `DETOUR_M`.
     pub const DETOUR_FACTOR: f64 = 1.3;
     pub const DETOUR_M: f64 = 0.5;
