@@ -121,6 +121,15 @@ pub(super) fn bare_count(c: &[&str], i: usize) -> Option<u32> {
     }
     // "one …, the other …".
     if w == "other" && i > 0 && c[i - 1] == "the" {
+        // "the other side (is empty)" names a side, not an obstacle.
+        if c.get(i + 1).is_some_and(|n| {
+            matches!(
+                *n,
+                "side" | "sides" | "end" | "half" | "area" | "zone" | "part" | "section"
+            )
+        }) {
+            return None;
+        }
         // "the other two" is two.
         return c.get(i + 1).and_then(|n| number(n)).or(Some(1));
     }
@@ -166,7 +175,8 @@ pub(super) fn noun_word(c: &[&str], i: usize) -> Option<(Noun, bool)> {
         | "spectator" | "bystander" | "guest" | "passerby" | "onlooker" | "member"
         | "volunteer" | "participant" | "actor" | "tester" | "teammate" | "helper"
         | "assistant" | "intern" | "attendee" | "jogger" | "runner" | "wanderer" | "ppl"
-        | "dude" | "friend" | "classmate" | "coworker" | "stranger" => person(false),
+        | "dude" | "friend" | "classmate" | "coworker" | "stranger" | "dog" | "cat" | "pet"
+        | "animal" => person(false),
         "humans" | "persons" | "people" | "men" | "women" | "pedestrians" | "individuals"
         | "children" | "kids" | "visitors" | "operators" | "workers" | "guys" | "ladies"
         | "boys" | "girls" | "walkers" | "students" | "researchers" | "colleagues"
@@ -174,7 +184,9 @@ pub(super) fn noun_word(c: &[&str], i: usize) -> Option<(Noun, bool)> {
         | "passersby" | "onlookers" | "folks" | "staff" | "volunteers" | "participants"
         | "actors" | "testers" | "teammates" | "helpers" | "assistants" | "interns"
         | "attendees" | "joggers" | "runners" | "wanderers" | "dudes" | "friends"
-        | "classmates" | "coworkers" | "strangers" => person(true),
+        | "classmates" | "coworkers" | "strangers" | "dogs" | "cats" | "pets" | "animals" => {
+            person(true)
+        }
         // The gate's own posts are not obstacles; a stand is, unless the
         // word is the verb ("a woman stands before the gate").
         "stand" | "stands" => {
@@ -293,7 +305,9 @@ pub(super) fn noun_word(c: &[&str], i: usize) -> Option<(Noun, bool)> {
         }
         "tripod" | "pole" | "column" | "pillar" | "cylinder" | "bollard" | "cone" | "barrel"
         | "pylon" | "drum" | "tube" | "pipe" | "rack" | "lamp" | "stool" | "crate" | "box"
-        | "post" | "pedestal" | "mast" | "stanchion" | "bin" | "canister" | "totem" => {
+        | "post" | "pedestal" | "mast" | "stanchion" | "bin" | "canister" | "totem" | "chair"
+        | "table" | "desk" | "shelf" | "cabinet" | "bucket" | "easel" | "cart" | "trolley"
+        | "suitcase" | "statue" | "bench" => {
             if w == "post" && matches!(prev, "gate" | "gates") {
                 return None;
             }
@@ -301,9 +315,9 @@ pub(super) fn noun_word(c: &[&str], i: usize) -> Option<(Noun, bool)> {
         }
         "tripods" | "poles" | "columns" | "pillars" | "cylinders" | "bollards" | "cones"
         | "barrels" | "pylons" | "drums" | "tubes" | "pipes" | "racks" | "lamps" | "stools"
-        | "crates" | "boxes" | "pedestals" | "masts" | "stanchions" | "bins" | "canisters" => {
-            stand(true)
-        }
+        | "crates" | "boxes" | "pedestals" | "masts" | "stanchions" | "bins" | "canisters"
+        | "chairs" | "tables" | "desks" | "shelves" | "cabinets" | "buckets" | "easels"
+        | "carts" | "trolleys" | "suitcases" | "statues" | "benches" => stand(true),
         "posts" => {
             if matches!(prev, "gate" | "gates" | "its" | "the") || next == "of" {
                 None

@@ -385,3 +385,38 @@ fn any_text_gives_an_answer() {
         let _ = parse(t);
     }
 }
+
+/// Everyday furniture and things on wheels are inanimate obstacles: a room
+/// a user describes is not furnished with tripods only.
+#[test]
+fn furniture_is_a_hard_obstacle() {
+    let q = f("no obstacles at all before the gate, one chair after it");
+    assert_eq!(q.kind, Some(SceneKind::Hard));
+    assert_eq!((q.before_gate, q.after_gate), (Some(0), Some(1)));
+    let q = f("two tables and a bench before the gate");
+    assert_eq!(q.kind, Some(SceneKind::Hard));
+    assert_eq!(q.before_gate, Some(3));
+    let q = f("a cart rolling across before the gate");
+    assert_eq!(q.kind, Some(SceneKind::Hard));
+    assert_eq!(q.moving, Some(true));
+    let q = f("a woman sitting on a chair past the gate");
+    assert!(q.people);
+}
+
+/// An animal is alive: it counts with the people (soft), never as a stand.
+#[test]
+fn an_animal_is_soft() {
+    let q = f("a dog before the gate");
+    assert_eq!(q.kind, Some(SceneKind::Soft));
+    assert_eq!(q.before_gate, Some(1));
+    assert!(q.people);
+}
+
+/// "The other side" names a side: "the other side empty" is none there.
+#[test]
+fn the_other_side_is_a_side() {
+    let q = f("a single tall lamp just ahead of the gate, the other side empty");
+    assert_eq!((q.before_gate, q.after_gate), (Some(1), Some(0)));
+    let q = f("one man before the gate, the other after it");
+    assert_eq!((q.before_gate, q.after_gate), (Some(1), Some(1)));
+}
