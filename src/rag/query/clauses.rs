@@ -15,40 +15,49 @@ pub(super) enum Cut {
 
 /// Clauses: cut at punctuation and at words that join clauses; each with
 /// how it ends. "between the start and the gate" is one place, not two
-/// clauses: an "and" right after "between" and a place is kept.
+/// clauses: an "and" right after "between" and a place is kept. An opening
+/// parenthesis does not cut: what it holds says more about the words before
+/// it ("a tripod (before the gate)"), unless it holds a count ("Humans
+/// (2)"); the closing one does.
 pub(super) fn split_clauses(words: &[String]) -> Vec<(Vec<String>, Cut)> {
     let mut out = Vec::new();
     let mut cur: Vec<String> = Vec::new();
-    for w in words {
+    for (k, w) in words.iter().enumerate() {
+        // "Humans (2)": a count in parentheses is a clause of its own, read
+        // as the count of the noun before it.
+        let paren_count = w == "("
+            && words
+                .get(k + 1)
+                .is_some_and(|n| super::nouns::number(n).is_some());
         let joins = matches!(w.as_str(), "and" | "plus" | "with" | "alongside");
         let between = w == "and"
             && cur.len() >= 2
             && cur[cur.len().saturating_sub(4)..cur.len() - 1]
                 .iter()
                 .any(|p| p == "between");
-        let cut = !between
-            && (joins
-                || matches!(
-                    w.as_str(),
-                    "." | ","
-                        | ";"
-                        | ":"
-                        | "!"
-                        | "?"
-                        | "("
-                        | ")"
-                        | "/"
-                        | "\n"
-                        | "but"
-                        | "while"
-                        | "whereas"
-                        | "then"
-                        | "also"
-                        | "whilst"
-                        | "except"
-                        | "although"
-                        | "though"
-                ));
+        let cut = paren_count
+            || !between
+                && (joins
+                    || matches!(
+                        w.as_str(),
+                        "." | ","
+                            | ";"
+                            | ":"
+                            | "!"
+                            | "?"
+                            | ")"
+                            | "/"
+                            | "\n"
+                            | "but"
+                            | "while"
+                            | "whereas"
+                            | "then"
+                            | "also"
+                            | "whilst"
+                            | "except"
+                            | "although"
+                            | "though"
+                    ));
         if cut {
             if !cur.is_empty() {
                 let how = if joins {

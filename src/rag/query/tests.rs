@@ -420,3 +420,17 @@ fn the_other_side_is_a_side() {
     let q = f("one man before the gate, the other after it");
     assert_eq!((q.before_gate, q.after_gate), (Some(1), Some(1)));
 }
+
+/// A parenthesis says more about the words before it: its side is theirs.
+#[test]
+fn a_parenthesis_belongs_to_the_words_before_it() {
+    let q = f("a tripod (before the gate) and a person (after the gate)");
+    assert_eq!(q.kind, Some(SceneKind::Mixed));
+    assert_eq!((q.before_gate, q.after_gate), (Some(1), Some(1)));
+    let q = f("obstacles: tripod (before), person (after, walking)");
+    assert_eq!((q.before_gate, q.after_gate), (Some(1), Some(1)));
+    assert_eq!(q.moving, Some(true));
+    let q = f("Humans (2) before the gate, stands (0)");
+    assert_eq!(q.kind, Some(SceneKind::Soft));
+    assert_eq!(q.before_gate, Some(2));
+}
