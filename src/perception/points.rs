@@ -8,6 +8,9 @@
 //! - Molmo2: `<points coords="1 1 300 450 2 700 520">` — an image index, then
 //!   `id x y` triplets with integer coordinates 0–1000; `;` separates groups
 //!   (one per image or frame), each starting with its own index
+//! - with no tag at all, the fallbacks of Molmo's own `extract_points`:
+//!   `(61.5, 40.6)` tuples in percent (also `Click(61.5, 40.6)`) and
+//!   `p=615,406` in tenths of a percent
 //! - the counting sentence ("Counting the <points …> shows a total of 3."),
 //!   "There are none.", several tags in one answer, a leading space, and an
 //!   unclosed tag cut off by `max_tokens` (its complete attributes are kept).
@@ -16,7 +19,9 @@
 //! It never panics on any input and never fails: the worst answer yields no
 //! points. Pure: no I/O, no logging; it must not interpret what the points mean.
 
+use regex::Regex;
 use serde::Serialize;
+use std::sync::LazyLock;
 
 /// Two points closer than this (in percent units) are one point.
 pub const DUPLICATE_PCT: f64 = 0.5;
@@ -50,6 +55,7 @@ pub fn parse_answer(text: &str) -> ParsedAnswer {
     let mut out = ParsedAnswer::default();
     let bytes = text.as_bytes();
     let mut i = 0;
+    let mut saw_tag = false;
     while let Some(off) = bytes
         .get(i..)
         .and_then(|b| b.iter().position(|&c| c == b'<'))
@@ -58,6 +64,7 @@ pub fn parse_answer(text: &str) -> ParsedAnswer {
         let name_end = scan(bytes, start, |c| c.is_ascii_alphanumeric());
         let name = text.get(start..name_end).unwrap_or("");
         if name.eq_ignore_ascii_case("point") || name.eq_ignore_ascii_case("points") {
+            saw_tag = true;
             let (attrs, end, closed) = parse_attrs(text, name_end);
             if !closed {
                 out.unclosed_tag = true;
@@ -67,6 +74,9 @@ pub fn parse_answer(text: &str) -> ParsedAnswer {
         } else {
             i = start;
         }
+    }
+    if !saw_tag {
+        legacy_points(text, &mut out);
     }
     let lower = text.to_ascii_lowercase();
     out.said_none = out.points.is_empty()
@@ -80,6 +90,26 @@ pub fn parse_answer(text: &str) -> ParsedAnswer {
         .any(|p| lower.contains(p));
     out.stated_count = stated_count(&lower);
     out
+}
+
+/// The older forms Molmo's own `extract_points` falls back to, read only
+/// from an answer with no point tag: `(x, y)` in percent with decimals
+/// (also inside `Click(x, y)`), and `p=xxx,yyy` (or `1=xxx,yyy`) in tenths
+/// of a percent. Each value out of range is dropped, as in a tag.
+fn legacy_points(text: &str, out: &mut ParsedAnswer) {
+    static TUPLE: LazyLock<Regex> = LazyLock::new(|| {
+        Regex::new(r"\(\s*([0-9]+\.[0-9]+)\s*,?\s*([0-9]+\.[0-9]+)\s*\)").expect("a valid pattern")
+    });
+    static TENTHS: LazyLock<Regex> = LazyLock::new(|| {
+        Regex::new(r"(?:\b\d+|\bp)\s*=\s*([0-9]{3})\s*,\s*([0-9]{3})\b").expect("a valid pattern")
+    });
+    let num = |c: &regex::Captures, k: usize| c.get(k).and_then(|m| m.as_str().parse::<f64>().ok());
+    for c in TUPLE.captures_iter(text) {
+        push_pct(num(&c, 1), num(&c, 2), 100.0, out);
+    }
+    for c in TENTHS.captures_iter(text) {
+        push_pct(num(&c, 1), num(&c, 2), 1000.0, out);
+    }
 }
 
 /// Index of the first byte at or after `from` that does not satisfy `keep`.
@@ -297,6 +327,23 @@ mod tests {
         assert_eq!(xy(&a), vec![(10.0, 20.0)]);
         assert!(a.unclosed_tag);
         assert_eq!(a.dropped, 1);
+    }
+
+    #[test]
+    fn legacy_forms_without_a_tag() {
+        let a = parse_answer(" (61.5, 40.6) and (20.0,80.25)");
+        assert_eq!(xy(&a), vec![(61.5, 40.6), (20.0, 80.25)]);
+        let a = parse_answer("Click(12.5, 33.0)");
+        assert_eq!(xy(&a), vec![(12.5, 33.0)]);
+        let a = parse_answer("p=615,406 p = 100 , 900");
+        assert_eq!(xy(&a), vec![(61.5, 40.6), (10.0, 90.0)]);
+        // Out of range, dropped; integers are not read as a tuple (a
+        // count, a page range) and a tag's answer is not read twice.
+        let a = parse_answer("(161.5, 40.6) (3, 4)");
+        assert!(a.points.is_empty());
+        assert_eq!(a.dropped, 1);
+        let a = parse_answer(r#"<point x="10.0" y="20.0" alt="h">h</point> (30.0, 40.0)"#);
+        assert_eq!(xy(&a), vec![(10.0, 20.0)]);
     }
 
     #[test]
