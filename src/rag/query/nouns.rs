@@ -217,7 +217,9 @@ pub(super) fn noun_word(c: &[&str], i: usize) -> Option<(Noun, bool)> {
                             | "per"
                     )
                 }
-            });
+            })
+                // "only stands here: …": opening the clause, the noun.
+                || plural && i == 1 && matches!(prev, "only" | "just");
             // A subject or a modal right before it: a person ("two people
             // stand"), a pronoun ("you stand", "they stand"), "please
             // stand", "could stand", "to stand"; "tripods stand" (a plural

@@ -434,3 +434,14 @@ fn a_parenthesis_belongs_to_the_words_before_it() {
     assert_eq!(q.kind, Some(SceneKind::Soft));
     assert_eq!(q.before_gate, Some(2));
 }
+
+/// "Only stands" opening a clause are the noun, not the verb.
+#[test]
+fn only_stands_at_the_start_are_stands() {
+    let q = f("only stands here: one before the gate, one after it");
+    assert_eq!(q.kind, Some(SceneKind::Hard));
+    assert_eq!((q.before_gate, q.after_gate), (Some(1), Some(1)));
+    // The verb stays the verb after a subject.
+    let q = f("a woman only stands there, before the gate");
+    assert_eq!(q.kind, Some(SceneKind::Soft));
+}
