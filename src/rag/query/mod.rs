@@ -296,6 +296,19 @@ pub fn parse(text: &str) -> QueryFeatures {
                             g.noun = noun;
                         }
                     }
+                    // "Counting the humans shows a total of 2", "the
+                    // visitors by the gate" with none of them counted yet:
+                    // the first mention, counted by a total that follows
+                    // or, without one, as the noun alone.
+                    if noun != Noun::Generic && !r.groups.iter().any(|g| g.noun == noun) {
+                        let total = total_after(&c, i);
+                        r.groups.push(Group {
+                            noun,
+                            count: total.unwrap_or(if plural { 2 } else { 1 }),
+                            side,
+                            guess: total.is_none() && plural,
+                        });
+                    }
                 }
                 // "Cylindrical stands: 3": the count comes after the colon.
                 None if heading => heading_noun = Some(noun),
@@ -595,4 +608,20 @@ fn merge_kind(a: Option<SceneKind>, b: SceneKind) -> SceneKind {
         Some(k) if k == b => k,
         Some(_) => SceneKind::Mixed,
     }
+}
+
+/// The N of "a total of N" (or "in total N") after word `i` of a clause.
+fn total_after(c: &[&str], i: usize) -> Option<u32> {
+    (i + 1..c.len()).find_map(|j| {
+        (c[j] == "total")
+            .then(|| {
+                let k = if c.get(j + 1) == Some(&"of") {
+                    j + 2
+                } else {
+                    j + 1
+                };
+                c.get(k).and_then(|w| nouns::number(w))
+            })
+            .flatten()
+    })
 }

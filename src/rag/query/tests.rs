@@ -445,3 +445,18 @@ fn only_stands_at_the_start_are_stands() {
     let q = f("a woman only stands there, before the gate");
     assert_eq!(q.kind, Some(SceneKind::Soft));
 }
+
+/// "The humans" with none counted before is their first mention: counted
+/// by a total that follows ("Counting the humans shows a total of 2", the
+/// wording of Molmo's counting answers), or as the noun alone.
+#[test]
+fn a_first_mention_with_the_is_counted() {
+    let q = f("Counting the humans shows a total of 2. Both before the gate.");
+    assert_eq!(q.kind, Some(SceneKind::Soft));
+    assert_eq!(q.before_gate, Some(2));
+    let q = f("the tripod before the gate");
+    assert_eq!((q.kind, q.before_gate), (Some(SceneKind::Hard), Some(1)));
+    // Referring back still adds nobody.
+    let q = f("two men before the gate; the men are walking");
+    assert_eq!((q.before_gate, q.after_gate), (Some(2), None));
+}
