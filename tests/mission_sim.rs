@@ -310,16 +310,16 @@ fn soft_swarms_fly_real_flight_rooms_safely() {
         .filter_map(|(_, f)| f.metrics.time_to_goal_s)
         .collect();
     times.sort_by(f64::total_cmp);
+    let median_s = times.get(times.len() / 2).copied().unwrap_or(f64::NAN);
     eprintln!(
         "real-flight rooms: {} of {} within 15 s; time to goal min {:.1} s, median {:.1} s, max {:.1} s",
         times.iter().filter(|t| **t < 15.0).count(),
         runs.len(),
         times.first().copied().unwrap_or(f64::NAN),
-        times.get(times.len() / 2).copied().unwrap_or(f64::NAN),
+        median_s,
         times.last().copied().unwrap_or(f64::NAN),
     );
     assert!(bad.is_empty(), "{}", bad.join("\n"));
-    let median_s = times.get(times.len() / 2).copied().unwrap_or(f64::NAN);
     assert!(
         less(median_s, 15.0),
         "median time to the goal {median_s:.1} s, not under 15 s"

@@ -612,16 +612,11 @@ fn merge_kind(a: Option<SceneKind>, b: SceneKind) -> SceneKind {
 
 /// The N of "a total of N" (or "in total N") after word `i` of a clause.
 fn total_after(c: &[&str], i: usize) -> Option<u32> {
-    (i + 1..c.len()).find_map(|j| {
-        (c[j] == "total")
-            .then(|| {
-                let k = if c.get(j + 1) == Some(&"of") {
-                    j + 2
-                } else {
-                    j + 1
-                };
-                c.get(k).and_then(|w| nouns::number(w))
-            })
-            .flatten()
-    })
+    let j = (i + 1..c.len()).find(|&j| c[j] == "total")?;
+    let k = if c.get(j + 1) == Some(&"of") {
+        j + 2
+    } else {
+        j + 1
+    };
+    c.get(k).and_then(|w| nouns::number(w))
 }

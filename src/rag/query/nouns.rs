@@ -7,6 +7,7 @@
 //! makes no group and decides no side (`parse` does, from what these say).
 
 use super::names::is_place_word;
+use super::sides::is_region_word;
 use super::Noun;
 use crate::params::SceneKind;
 
@@ -122,12 +123,7 @@ pub(super) fn bare_count(c: &[&str], i: usize) -> Option<u32> {
     // "one …, the other …".
     if w == "other" && i > 0 && c[i - 1] == "the" {
         // "the other side (is empty)" names a side, not an obstacle.
-        if c.get(i + 1).is_some_and(|n| {
-            matches!(
-                *n,
-                "side" | "sides" | "end" | "half" | "area" | "zone" | "part" | "section"
-            )
-        }) {
+        if c.get(i + 1).is_some_and(|n| is_region_word(n)) {
             return None;
         }
         // "the other two" is two.

@@ -107,24 +107,7 @@ pub(super) fn side_of(c: &[&str]) -> Option<Side> {
         .any(|w| matches!(*w, "between" | "from" | "to" | "till" | "until" | "towards"));
     // "the start side", "the goal end", "the far half": an end of the room
     // and a part of it.
-    let region = |end: fn(&str) -> bool| {
-        c.windows(2).any(|p| {
-            end(p[0])
-                && matches!(
-                    p[1],
-                    "side"
-                        | "end"
-                        | "half"
-                        | "area"
-                        | "zone"
-                        | "part"
-                        | "section"
-                        | "portion"
-                        | "segment"
-                        | "stretch"
-                )
-        })
-    };
+    let region = |end: fn(&str) -> bool| c.windows(2).any(|p| end(p[0]) && is_region_word(p[1]));
     let region_before = region(|w| is_start_word(w) || matches!(w, "near" | "this"));
     let region_after = region(|w| is_goal_word(w) || matches!(w, "far" | "exit" | "other"));
     let after = has("after")
@@ -187,6 +170,24 @@ pub(super) fn side_of(c: &[&str]) -> Option<Side> {
 }
 
 /// The room's start end, before the gate.
+/// A word naming a part of the room ("the far side", "the other end").
+pub(super) fn is_region_word(w: &str) -> bool {
+    matches!(
+        w,
+        "side"
+            | "sides"
+            | "end"
+            | "half"
+            | "area"
+            | "zone"
+            | "part"
+            | "section"
+            | "portion"
+            | "segment"
+            | "stretch"
+    )
+}
+
 fn is_start_word(w: &str) -> bool {
     matches!(
         w,
