@@ -248,7 +248,20 @@ fn random_missions_with_retrieved_parameters_succeed() {
                 seed: 2 * seed0 + i as u64 + 1,
                 ..FlightConfig::default()
             };
-            let flight = fly(&scene, params, &cfg).expect("the mission sets up");
+            let flight = fly(&scene, params, &cfg).unwrap_or_else(|e| {
+                // The layout that could not be set up, to fly it again.
+                if let Ok(dir) = std::env::var("MISSION_DUMP") {
+                    let _ = std::fs::create_dir_all(&dir);
+                    if let Ok(text) = serde_json::to_string_pretty(&scene) {
+                        let name = format!("{}-n{}.json", scene.name, scene.swarm.followers);
+                        let _ = std::fs::write(Path::new(&dir).join(name), text);
+                    }
+                }
+                panic!(
+                    "{}-n{} ({scenario}): the mission sets up: {e}",
+                    scene.name, scene.swarm.followers
+                )
+            });
             let excursion_m = arena_excursion_m(&scene, &flight);
             let (off_slot_m, blocked_slots) = off_slot_at_landing_m(&scene, &flight);
             Run {

@@ -14,7 +14,9 @@
 //! those followers take off from the nearest free spot inside the fence
 //! instead ([`takeoff_spots`]), a spot clear of every obstacle and spaced
 //! from every other drone as the formation spaces them, and join their slots
-//! as the leader moves off. Pure.
+//! as the leader moves off. A turn and scale whose cut-off followers find
+//! no such spot is passed over for the next that fits as well, so such a
+//! ring is shrunk before the scene is refused. Pure.
 
 use super::config::tuning::{
     SHRINK_STEPS, SPOT_MAX_SPACINGS, SPOT_STEP_FRAC, TAKEOFF_TOLERANCE_M, TURN_MAX_DEG,
@@ -153,15 +155,21 @@ fn inside(fence: &Fence, p: Vector2<f64>) -> bool {
 }
 
 /// Check the leader's start and goal, then place the ring (see the module
-/// doc). `ring` is the formation at scale 1, `separation_m` its c, `gap_m`
-/// the distance the controller keeps between drones at scale 1.
+/// doc) and find each follower's take-off spot ([`takeoff_spots`]).
+/// `ring` is the formation at scale 1, `separation_m` its c, `gap_m` the
+/// distance the controller keeps between drones at scale 1 and `spacing_m`
+/// the spacing a displaced follower's take-off spot keeps at scale 1. A
+/// placement whose displaced followers find no spot is passed over for the
+/// next that fits as well (a smaller scale, another turn), so a ring cut by
+/// a wall is refused only when none has room.
 pub fn place(
     cfg: &ControlConfig,
     ground: &Ground,
     ring: &[Vector2<f64>],
     separation_m: f64,
     gap_m: f64,
-) -> Result<Placement, GroundError> {
+    spacing_m: f64,
+) -> Result<(Placement, Vec<Vector2<f64>>), GroundError> {
     let obstacles = ground.obstacles;
     let name = |i: usize| {
         ground
@@ -197,8 +205,9 @@ pub fn place(
     point("start", ground.start_m, false)?;
     point("goal", ground.goal_m, true)?;
     if ring.is_empty() {
-        return Ok(Placement::AS_IS);
+        return Ok((Placement::AS_IS, Vec::new()));
     }
+    let spots = |pl: &Placement| takeoff_spots(cfg, ground, &pl.apply(ring), spacing_m * pl.scale);
     // How well a candidate fits around one point (see `Fit`); at the start
     // (`fixed_only` false) the take-off spots keep `TAKEOFF_TOLERANCE_M`
     // more, for a drone set down off its spot.
@@ -256,12 +265,17 @@ pub fn place(
             fit(&pl, ground.goal_m, true),
         );
         if f == (Fit::Exact, Fit::Exact) {
-            return Ok(pl);
+            if let Ok(s) = spots(&pl) {
+                return Ok((pl, s));
+            }
         }
         fits.push((pl, f));
     }
     // Then from the best fit to the least: the start must be clear of
     // obstacles in every tier; the goal only where some candidate allows it.
+    // Within a tier the take-off spots are searched for the first
+    // candidate of each scale only: a search costs O(N·M), and a smaller
+    // scale is what makes room where a turn does not.
     use Fit::{Crowded, Exact, Spaced};
     let tiers: [(Fit, Fit); 5] = [
         (Exact, Spaced),
@@ -270,13 +284,27 @@ pub fn place(
         (Spaced, Fit::None),
         (Crowded, Fit::None),
     ];
+    let mut no_spot = None;
     for (at_start, at_goal) in tiers {
-        if let Some((pl, _)) = fits
+        let mut scales_tried: Vec<f64> = Vec::new();
+        for (pl, _) in fits
             .iter()
-            .find(|(_, (s, g))| *s >= at_start && *g >= at_goal)
+            .filter(|(_, (s, g))| *s >= at_start && *g >= at_goal)
         {
-            return Ok(*pl);
+            if scales_tried.contains(&pl.scale) {
+                continue;
+            }
+            scales_tried.push(pl.scale);
+            match spots(pl) {
+                Ok(s) => return Ok((*pl, s)),
+                Err(e) => {
+                    no_spot.get_or_insert(e);
+                }
+            }
         }
+    }
+    if let Some(e) = no_spot {
+        return Err(e);
     }
     // Name the follower furthest from clear, as the ring stands.
     let worst_slot = ring
@@ -449,7 +477,7 @@ mod tests {
         };
         let mut ring = Vec::new();
         formation::slot_offsets(n, c, &mut ring);
-        place(&cfg, &g, &ring, c, 0.4 * c).map(|pl| (pl, pl.apply(&ring)))
+        place(&cfg, &g, &ring, c, 0.4 * c, 0.3).map(|(pl, _)| (pl, pl.apply(&ring)))
     }
 
     /// Every slot's clearance from every obstacle's surface, measured here
@@ -656,5 +684,95 @@ mod tests {
         let e = takeoff_spots(&cfg, &g, &ring, 0.5).unwrap_err();
         assert!(matches!(e, GroundError::NoSpot { .. }), "{e}");
         assert!(e.to_string().contains("no free take-off spot"), "{e}");
+    }
+
+    /// A start 0.35 m from a wall with a gate's line 1.3 m ahead (a layout
+    /// of the random generator, `random-2026` with 4 followers at c =
+    /// 0.89 m): at full size the followers the wall cuts off fill the strip
+    /// before the gate's line, and the last finds no spot. The ring is
+    /// shrunk instead of the scene being refused.
+    #[test]
+    fn a_ring_with_no_room_by_a_wall_is_shrunk_until_its_followers_have_spots() {
+        let cfg = ControlConfig::default();
+        let arena = Arena {
+            min: [-1.7135, -1.9131],
+            max: [1.7135, 1.9131],
+            ceiling: 2.5,
+        };
+        let f = Fence::new(&arena, cfg.geofence_margin_m, cfg.ceiling_margin_m, 1.0);
+        let post = |x: f64, y: f64| {
+            ObstacleView::new(
+                Vector2::new(x, y),
+                Vector2::zeros(),
+                0.05,
+                ObstacleKind::Hard,
+            )
+        };
+        let obstacles = [
+            person(0.8745, 1.1844),
+            post(-0.0403, -1.2007),
+            post(0.2644, -0.1331),
+        ];
+        let names = ["obstacles[0]", "gate post 1", "gate post 2"].map(String::from);
+        let (start, goal) = (
+            Vector2::new(1.3635, -1.0559),
+            Vector2::new(-1.3635, -0.2778),
+        );
+        let gate = crate::control::gate::crossing(
+            &crate::scene::Gate {
+                posts: [[-0.0403, -1.2007], [0.2644, -0.1331]],
+                post_radius: 0.05,
+            },
+            start,
+            goal,
+        );
+        assert!(gate.is_some());
+        let g = Ground {
+            start_m: start,
+            goal_m: goal,
+            obstacles: &obstacles,
+            fixed: &[true; 3],
+            names: &names,
+            fence: &f,
+            gate,
+        };
+        let c = 0.8926;
+        let mut ring = Vec::new();
+        formation::slot_offsets(4, c, &mut ring);
+        let spacing = cfg.drone_sep_frac * c;
+        // Some turns of the ring at full size leave a follower without a
+        // spot (the one the placement used to choose among them) …
+        let no_spot = (0..72).any(|k| {
+            let pl = Placement {
+                turn_rad: (5.0 * k as f64).to_radians(),
+                scale: 1.0,
+            };
+            matches!(
+                takeoff_spots(&cfg, &g, &pl.apply(&ring), spacing),
+                Err(GroundError::NoSpot { .. })
+            )
+        });
+        assert!(no_spot);
+        // … and the placement passes them over: every spot is usable.
+        let (pl, spots) = place(&cfg, &g, &ring, c, 0.6 * c, spacing).unwrap();
+        let (centre, normal) = gate.unwrap();
+        let all: Vec<Vector2<f64>> = std::iter::once(start).chain(spots).collect();
+        for (k, p) in all.iter().enumerate() {
+            assert!(inside(&f, *p), "drone {k} at {p:?}");
+            assert!(
+                (p - centre).dot(&normal) < 0.0,
+                "drone {k} past the gate's line"
+            );
+            for o in &obstacles {
+                let clear = (p - o.pos_m).norm() - o.radius_m;
+                assert!(
+                    clear >= ground_clearance_m(&cfg, o.kind),
+                    "drone {k}: {clear} m"
+                );
+            }
+            for q in &all[..k] {
+                assert!((p - q).norm() >= spacing * pl.scale - 1e-9, "drone {k}");
+            }
+        }
     }
 }

@@ -264,12 +264,13 @@ impl SwarmController {
     /// shrunk) so every take-off slot — and where it can, every landing
     /// slot — is clear. Call before [`SwarmController::with_gate`].
     pub fn with_clear_ground(mut self, ground: &placement::Ground) -> Result<Self, ControlError> {
-        let pl = placement::place(
+        let (pl, takeoff_m) = placement::place(
             &self.cfg,
             ground,
             &self.ring,
             self.params.separation,
             self.gap_m,
+            self.sep_m,
         )?;
         if pl != placement::Placement::AS_IS {
             self.ring = pl.apply(&self.ring);
@@ -283,10 +284,7 @@ impl SwarmController {
             self.setpoints.extend(self.ring.iter().map(|o| start + o));
         }
         self.placement = pl;
-        let spacing_m = self.sep_m * pl.scale;
-        self.takeoff_m = Some(placement::takeoff_spots(
-            &self.cfg, ground, &self.ring, spacing_m,
-        )?);
+        self.takeoff_m = Some(takeoff_m);
         Ok(self)
     }
 
