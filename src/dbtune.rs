@@ -71,7 +71,7 @@ pub struct SearchConfig {
 impl SearchConfig {
     /// The full build.
     pub const FULL: SearchConfig = SearchConfig {
-        seeds: 2,
+        seeds: 3,
         coarse: 12,
         refine_rounds: 3,
         retry_coarse: 24,
