@@ -13,7 +13,8 @@ impl SwarmController {
     /// `out.ref_pos_m` holds where each drone is held; `out.targets_m` the
     /// setpoints (reference − 2 × pull), both made safe like any target;
     /// two setpoints that this brings nearer than `min_drone_gap_floor_m`
-    /// stay on their references.
+    /// keep less of it (see `unpull_crowded`), and their holds half of what
+    /// they keep.
     pub fn hold_tick(&mut self, inp: &TickInput, out: &mut TickOutput) {
         let (fence, dt, usable) = self.begin_tick(inp);
         if !usable || !self.started {
@@ -36,13 +37,14 @@ impl SwarmController {
             self.hold_pts.push(held);
             self.setpoints[i] = self.pulled(r, pull * 2.0, &fence);
         }
-        // Two setpoints pulled nearer than the floor hold on their
-        // references instead, as in stage 9.
+        // Two setpoints pulled nearer than the floor keep less of the
+        // pull, as in stage 9, and so do their holds.
+        let pulled = self.setpoints.clone();
         self.unpull_crowded();
-        for i in 0..n {
+        for (i, before) in pulled.iter().enumerate() {
             let r = self.drone_ref(i).p;
-            if self.setpoints[i] == r {
-                self.hold_pts[i] = r;
+            if self.setpoints[i] != *before {
+                self.hold_pts[i] = r + (self.setpoints[i] - r) * 0.5;
             }
         }
         self.write(out, &fence, inp.t_s, true);
@@ -84,8 +86,8 @@ impl SwarmController {
     /// the drone settles on the reference instead of overshooting it; then
     /// made safe from the reference (`pulled`: the gate's line, keep-out
     /// discs, fence). Where that brings two setpoints nearer than
-    /// `min_drone_gap_floor_m`, both drop the pull this tick (their
-    /// references are kept apart).
+    /// `min_drone_gap_floor_m`, they keep less of the pull this tick
+    /// (`unpull_crowded`; their references are kept apart).
     pub(super) fn compensate(&mut self, inp: &TickInput, fence: &Fence) {
         let ratio = self.onboard.per_s;
         let n = self.followers.len() + 1;
@@ -127,14 +129,19 @@ impl SwarmController {
         safety::pulled_target(r, to, pull.norm(), sight, &self.discs, fence)
     }
 
-    /// Drop the pull of every two setpoints nearer than the floor (a few
-    /// passes settle chains), leaving them on their references.
+    /// Halve the pull of every two setpoints nearer than the floor, twice,
+    /// then drop it, leaving them on their references (a pass each, which
+    /// also settles chains). Halved rather than dropped at once: a drone
+    /// that loses its whole pull rests that far past its reference, which
+    /// by the fence is past the geofence (two followers holding each
+    /// other's slots by a wall, 0.1705 m apart with a 0.17 m floor).
     fn unpull_crowded(&mut self) {
         let floor = self.cfg.min_drone_gap_floor_m;
         self.drone_pts.clear();
         self.drone_pts.push(self.leader.p);
         self.drone_pts.extend(self.followers.iter().map(|r| r.p));
-        for _pass in 0..3 {
+        const PASSES: usize = 3;
+        for pass in 0..PASSES {
             self.drone_grid.rebuild(&self.setpoints, floor);
             let mut changed = false;
             for i in 0..self.setpoints.len() {
@@ -143,7 +150,12 @@ impl SwarmController {
                 self.drone_grid
                     .for_each_within(&self.setpoints, sp, floor, |j, _| crowded |= j != i);
                 if crowded && self.setpoints[i] != self.drone_pts[i] {
-                    self.setpoints[i] = self.drone_pts[i];
+                    let r = self.drone_pts[i];
+                    self.setpoints[i] = if pass + 1 < PASSES {
+                        r + (sp - r) * 0.5
+                    } else {
+                        r
+                    };
                     changed = true;
                 }
             }
