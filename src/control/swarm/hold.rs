@@ -165,3 +165,55 @@ impl SwarmController {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two followers' setpoints pulled 0.1 m toward each other, under the
+    /// 0.17 m floor: each keeps half its pull (0.2 m apart), where it used
+    /// to drop all of it.
+    #[test]
+    fn crowded_setpoints_keep_half_their_pull_when_that_is_enough() {
+        let start = Vector2::new(0.0, 0.0);
+        let mut ctl = SwarmController::new(
+            crate::params::EXAMPLE_HARD,
+            2,
+            ControlConfig::default(),
+            start,
+            1.0,
+        )
+        .unwrap();
+        let floor = ctl.cfg.min_drone_gap_floor_m;
+        assert!(floor > 0.1 && floor < 0.2, "{floor}");
+        ctl.leader.p = Vector2::new(-1.0, 0.0);
+        ctl.followers[0].p = Vector2::new(1.0, 0.0);
+        ctl.followers[1].p = Vector2::new(1.3, 0.0);
+        ctl.setpoints = vec![ctl.leader.p, Vector2::new(1.1, 0.0), Vector2::new(1.2, 0.0)];
+        ctl.unpull_crowded();
+        assert_eq!(ctl.setpoints[0], ctl.leader.p);
+        assert!(
+            (ctl.setpoints[1] - Vector2::new(1.05, 0.0)).norm() < 1e-12,
+            "{:?}",
+            ctl.setpoints
+        );
+        assert!(
+            (ctl.setpoints[2] - Vector2::new(1.25, 0.0)).norm() < 1e-12,
+            "{:?}",
+            ctl.setpoints
+        );
+        // Pulled onto the same point: each keeps a share of its pull, on
+        // the way from its setpoint to its reference, and they end the
+        // floor apart.
+        let (r1, r2) = (ctl.followers[0].p, ctl.followers[1].p);
+        let sp = Vector2::new(1.15, 0.0);
+        ctl.setpoints = vec![ctl.leader.p, sp, sp];
+        ctl.unpull_crowded();
+        let (a, b) = (ctl.setpoints[1], ctl.setpoints[2]);
+        assert!((a - b).norm() >= floor, "{a:?} {b:?}");
+        for (q, r) in [(a, r1), (b, r2)] {
+            let along = (q - r).dot(&(sp - r)) / (sp - r).norm_squared();
+            assert!((0.0..=1.0).contains(&along) && (q - r).perp(&(sp - r)).abs() < 1e-12);
+        }
+    }
+}
