@@ -259,14 +259,18 @@ pub fn place(
     // Each candidate's fit at the start and at the goal, measured once; the
     // first that fits both exactly wins at once (the ring as it is, usually).
     let mut fits = Vec::new();
+    // Candidates whose spots were searched and not found, so that no
+    // search is run twice (a candidate of one tier is in every lower one).
+    let mut failed: Vec<(Placement, GroundError)> = Vec::new();
     for pl in candidates {
         let f = (
             fit(&pl, ground.start_m, false),
             fit(&pl, ground.goal_m, true),
         );
         if f == (Fit::Exact, Fit::Exact) {
-            if let Ok(s) = spots(&pl) {
-                return Ok((pl, s));
+            match spots(&pl) {
+                Ok(s) => return Ok((pl, s)),
+                Err(e) => failed.push((pl, e)),
             }
         }
         fits.push((pl, f));
@@ -295,10 +299,15 @@ pub fn place(
                 continue;
             }
             scales_tried.push(pl.scale);
+            if let Some((_, e)) = failed.iter().find(|(q, _)| q == pl) {
+                no_spot.get_or_insert_with(|| e.clone());
+                continue;
+            }
             match spots(pl) {
                 Ok(s) => return Ok((*pl, s)),
                 Err(e) => {
-                    no_spot.get_or_insert(e);
+                    no_spot.get_or_insert_with(|| e.clone());
+                    failed.push((*pl, e));
                 }
             }
         }

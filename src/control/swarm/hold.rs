@@ -39,7 +39,8 @@ impl SwarmController {
         }
         // Two setpoints pulled nearer than the floor keep less of the
         // pull, as in stage 9, and so do their holds.
-        let pulled = self.setpoints.clone();
+        let mut pulled = std::mem::take(&mut self.setpoints_pulled);
+        pulled.clone_from(&self.setpoints);
         self.unpull_crowded();
         for (i, before) in pulled.iter().enumerate() {
             let r = self.drone_ref(i).p;
@@ -47,6 +48,7 @@ impl SwarmController {
                 self.hold_pts[i] = r + (self.setpoints[i] - r) * 0.5;
             }
         }
+        self.setpoints_pulled = pulled;
         self.write(out, &fence, inp.t_s, true);
         for (o, h) in out.ref_pos_m.iter_mut().zip(&self.hold_pts) {
             o.x = h.x;

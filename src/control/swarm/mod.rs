@@ -119,6 +119,8 @@ pub struct SwarmController {
     setpoints: Vec<Vector2<f64>>,
     /// Where `hold_tick` holds each drone.
     hold_pts: Vec<Vector2<f64>>,
+    /// Scratch for `hold_tick`: the setpoints before `unpull_crowded`.
+    setpoints_pulled: Vec<Vector2<f64>>,
     /// Where each follower takes off (`placement::takeoff_spots`), once the
     /// ground is checked; its slot around the start before that.
     takeoff_m: Option<Vec<Vector2<f64>>>,
@@ -239,6 +241,7 @@ impl SwarmController {
             last_meas: vec![None; followers + 1],
             setpoints,
             hold_pts: Vec::with_capacity(followers + 1),
+            setpoints_pulled: Vec::with_capacity(followers + 1),
             onboard: OnboardIntegral::NONE,
         })
     }

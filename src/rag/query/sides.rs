@@ -169,7 +169,6 @@ pub(super) fn side_of(c: &[&str]) -> Option<Side> {
     }
 }
 
-/// The room's start end, before the gate.
 /// A word naming a part of the room ("the far side", "the other end").
 pub(super) fn is_region_word(w: &str) -> bool {
     matches!(
@@ -188,6 +187,7 @@ pub(super) fn is_region_word(w: &str) -> bool {
     )
 }
 
+/// The room's start end, before the gate.
 fn is_start_word(w: &str) -> bool {
     matches!(
         w,
