@@ -272,10 +272,14 @@ fn real_flight_room(seed: u64) -> Scene {
 /// issue's pace target, held for the median: not yet met on every room, a
 /// follower cut off by the walker is waited for). The time to the goal is
 /// printed, with how many flights made it within 15 s. `MISSION_DUMP=DIR`
-/// writes the rooms.
+/// writes the rooms; `MISSION_ROOMS=N` flies N rooms instead of 16.
 #[test]
 fn soft_swarms_fly_real_flight_rooms_safely() {
-    let runs: Vec<(String, Flight)> = (0..16u64)
+    let rooms: u64 = std::env::var("MISSION_ROOMS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(16);
+    let runs: Vec<(String, Flight)> = (0..rooms)
         .into_par_iter()
         .map(|seed| {
             let s = real_flight_room(seed);
