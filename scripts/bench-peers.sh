@@ -140,6 +140,15 @@ if ! "$py" -c "import crazyflow.sim, jax" >/dev/null 2>&1; then
     "${pip[@]}" crazyflow || die "could not install crazyflow"
     "$py" -c "import crazyflow.sim, jax" >/dev/null || die "crazyflow installed but does not import"
 fi
+# The installs after gym-pybullet-drones' may upgrade setuptools past 80,
+# which dropped pkg_resources; its controllers import that (seen: the
+# simulator comparison failed with ModuleNotFoundError).
+if ! "$py" -c "import gym_pybullet_drones.control.DSLPIDControl" >/dev/null 2>&1; then
+    log_setup "pip install 'setuptools<81' (gym-pybullet-drones' controllers import pkg_resources)"
+    "${pip[@]}" "setuptools<81" || die "could not install setuptools<81 for gym-pybullet-drones"
+    "$py" -c "import gym_pybullet_drones.control.DSLPIDControl" >/dev/null ||
+        die "gym-pybullet-drones installed but its DSLPIDControl does not import"
+fi
 note python "$("$py" -V 2>&1)"
 
 # ------------------------------------------------------------- our binary
