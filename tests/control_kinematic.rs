@@ -20,6 +20,10 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
+#[path = "support/env.rs"]
+mod env;
+use env::env_u64;
+
 const PHYSICS_HZ: usize = 240;
 const CONTROL_EVERY: usize = 5; // 48 Hz
 const LAG_S: f64 = 0.25;
@@ -412,10 +416,7 @@ fn paper_layouts_are_flown_safely_and_hard_is_faster_than_soft() {
 /// 200 layouts by default; `CONTROL_LAYOUTS=N` runs a bigger sweep.
 #[test]
 fn random_layouts_are_flown_safely() {
-    let layouts: u64 = std::env::var("CONTROL_LAYOUTS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(200);
+    let layouts = env_u64("CONTROL_LAYOUTS", 200);
     let runs: Vec<(String, Flight, usize)> = (0..layouts)
         .into_par_iter()
         .flat_map_iter(|seed| {

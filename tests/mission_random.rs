@@ -28,8 +28,11 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::Path;
 
+#[path = "support/env.rs"]
+mod env;
 #[path = "support/gate.rs"]
 mod gate_check;
+use env::env_u64;
 use gate_check::missed_gate;
 
 /// A follower lands this close to its formation slot when the slot is clear
@@ -40,13 +43,6 @@ use gate_check::missed_gate;
 const LANDING_SLOT_M: f64 = 0.15;
 const LANDING_MISS_FRAC: f64 = 0.02;
 const LANDING_SLOT_MAX_M: f64 = 1.5;
-
-fn env_u64(name: &str, default: u64) -> u64 {
-    std::env::var(name)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
 
 /// Retrieved parameters and scenario id for each distinct description.
 fn retrieve_all(descriptions: &[&str]) -> HashMap<String, (ImpedanceParams, String)> {

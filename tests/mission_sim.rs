@@ -17,8 +17,11 @@ use impedancegpt::scenegen::random_layout;
 use rayon::prelude::*;
 use std::path::Path;
 
+#[path = "support/env.rs"]
+mod env;
 #[path = "support/gate.rs"]
 mod gate_check;
+use env::env_u64;
 use gate_check::missed_gate;
 
 /// The example sets of the brief (Table 1's hard and soft boxes).
@@ -275,10 +278,7 @@ fn real_flight_room(seed: u64) -> Scene {
 /// writes the rooms; `MISSION_ROOMS=N` flies N rooms instead of 16.
 #[test]
 fn soft_swarms_fly_real_flight_rooms_safely() {
-    let rooms: u64 = std::env::var("MISSION_ROOMS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(16);
+    let rooms = env_u64("MISSION_ROOMS", 16);
     let runs: Vec<(String, Flight)> = (0..rooms)
         .into_par_iter()
         .map(|seed| {
