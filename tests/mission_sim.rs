@@ -284,6 +284,7 @@ fn soft_swarms_fly_real_flight_rooms_safely() {
         .map(|seed| {
             let s = real_flight_room(seed);
             if let Ok(dir) = std::env::var("MISSION_DUMP") {
+                std::fs::create_dir_all(&dir).expect("the dump directory");
                 let path = Path::new(&dir).join(format!("{}.json", s.name));
                 std::fs::write(path, serde_json::to_string_pretty(&s).expect("json"))
                     .expect("dump");

@@ -209,8 +209,9 @@ pub(super) fn end_stop(l: &LinkState, mass: f64, max_m: f64, w_rad_s: f64) -> Ve
 /// posts. A side whose tangent runs straight into another circle is taken
 /// only when the other is as blocked; where both turn alike, the target's
 /// side of the line to the first circle's centre. Round a group of still
-/// obstacles the side taken is kept (`DETOUR_SWITCH_RAD`); round a drone's
-/// disc or a walker it is not. A gate's post is gone round alone, on its
+/// obstacles the side taken is kept (`DETOUR_SWITCH_RAD`), and a drone's
+/// disc on its tangent does not close it; round a drone's disc or a walker
+/// no side is kept. A gate's post is gone round alone, on its
 /// target's side, keeping no side. Unchanged when the way is clear or the
 /// drone is already inside the circle (the guard and the slide push it
 /// out). `prefer` is the side taken last tick (+1 to the left, −1 to the
@@ -325,15 +326,6 @@ pub(super) fn detour(
         let (s, c) = angle.sin_cos();
         Vector2::new(dir.x * c - dir.y * s, dir.x * s + dir.y * c)
     };
-    // A side whose edge lies behind the drone (the group wraps round it)
-    // is no way round; of the others, the one that turns least, unless its
-    // tangent runs into another circle and the other's does not.
-    let sides =
-        [(left.0, left.0, left.1), (-right.0, right.0, right.1)].map(|(a, angle, reach)| {
-            let open = a < std::f64::consts::PI;
-            let clear = open && first_hit(turn(angle), reach, grouped).is_none();
-            (a, angle, open, clear)
-        });
     // The side taken last tick keeps its place unless the other turns
     // less by `DETOUR_SWITCH_RAD`: where both turn about as much (the
     // target straight behind the group) the choice would flip each tick.
@@ -345,6 +337,22 @@ pub(super) fn detour(
         .zip(grouped.iter())
         .all(|(o, &g)| !g || o.vel_mps.norm() < DETOUR_STILL_MPS);
     let prefer = if keeps_side && still { prefer } else { 0.0 };
+    // A side whose edge lies behind the drone (the group wraps round it)
+    // is no way round; of the others, the one that turns least, unless its
+    // tangent runs into another circle and the other's does not. The side
+    // kept is not left for a drone's disc on its tangent (the slide goes
+    // round a drone): a disc that crosses one tick and is gone the next
+    // would turn the follower to the long way round and back each tick.
+    let sides = [
+        (left.0, left.0, left.1, prefer > 0.0),
+        (-right.0, right.0, right.1, prefer < 0.0),
+    ]
+    .map(|(a, angle, reach, kept)| {
+        let open = a < std::f64::consts::PI;
+        let clear = open
+            && first_hit(turn(angle), reach, grouped).is_none_or(|(_, j)| kept && j >= n_obstacles);
+        (a, angle, open, clear)
+    });
     let bias = |k: usize| {
         let kept = (k == 0 && prefer > 0.0) || (k == 1 && prefer < 0.0);
         sides[k].0 - if kept { DETOUR_SWITCH_RAD } else { 0.0 }
@@ -538,6 +546,38 @@ mod tests {
         };
         let (angle, side) = heading(&[], &[disc], 1.0);
         assert!(angle < 0.0 && side == 0.0, "{angle} {side}");
+    }
+
+    #[test]
+    fn a_drone_on_the_kept_sides_tangent_does_not_turn_it_the_long_way() {
+        let cfg = ControlConfig::default();
+        // A stand 3 cm above the way: going below turns less. A drone's
+        // disc 0.9 m along that side's tangent, well clear of the straight
+        // way, closes it to a follower that has not taken a side yet …
+        let s = stand(0.0, 0.03);
+        let r = 0.1 + cfg.keep_out_m(&s, DETOUR_SLACK_M);
+        let l = (1.5f64 * 1.5 + 0.03 * 0.03).sqrt();
+        let below = (0.03f64 / 1.5).atan() - (r / l).asin();
+        let tangent = Vector2::new(below.cos(), below.sin());
+        let disc = Disc {
+            centre_m: Vector2::new(-1.5, 0.0) + tangent * 0.9,
+            radius_m: 0.05,
+        };
+        let off_way = disc.centre_m.y.abs() - disc.radius_m - DETOUR_SLACK_M;
+        assert!(
+            off_way > 0.05,
+            "the disc is off the straight way: {off_way}"
+        );
+        let (angle, side) = heading(&[s], &[disc], 0.0);
+        assert!(angle > 0.0 && side == 1.0, "fresh: {angle} {side}");
+        // … but one already going below keeps going below, round the disc
+        // by the slide: the disc that crossed this tick may be gone the
+        // next, and leaving for the long way would flip it back and forth.
+        let (angle, side) = heading(&[s], &[disc], -1.0);
+        assert!(
+            (angle - below).abs() < 1e-9 && side == -1.0,
+            "kept: {angle} {side}"
+        );
     }
 
     #[test]
