@@ -98,9 +98,10 @@ struct Run {
     blocked_slots: usize,
 }
 
-/// How far the furthest follower was from its formation slot (the slot the
-/// mission recorded, leader + offset, at the last cruising sample) where it
-/// touched down, over the slots that were clear there: inside the geofence and
+/// How far the furthest follower was from its formation slot where it
+/// touched down (the offset from the leader the mission recorded at the
+/// last cruising sample, laid from where the leader touched down), over the
+/// slots that were clear there: inside the geofence and
 /// clear of every obstacle's surface by 0.3 m (a person) or the hard margin
 /// (a stand, a post). Slots that were not clear are counted apart. Measured
 /// from the trajectory and the scene alone.
@@ -115,9 +116,14 @@ fn off_slot_at_landing_m(scene: &Scene, f: &Flight) -> (f64, usize) {
     else {
         return (0.0, 0);
     };
-    let Some(t) = samples[0].get(k).map(|s| s.t_s) else {
+    // The leader then and where it touched down: the swarm lands one
+    // onboard-integral pull on from where it was held, so the slot is laid
+    // from the leader's touchdown.
+    let (Some(then), Some(down)) = (samples[0].get(k), samples[0].last()) else {
         return (0.0, 0);
     };
+    let t = down.t_s;
+    let moved = [down.pos_m[0] - then.pos_m[0], down.pos_m[1] - then.pos_m[1]];
     let m = cfg.geofence_margin_m;
     let a = &scene.arena;
     let inside =
@@ -137,6 +143,7 @@ fn off_slot_at_landing_m(scene: &Scene, f: &Flight) -> (f64, usize) {
         let Some(slot) = d.get(k).and_then(|s| s.slot_m) else {
             continue;
         };
+        let slot = [slot[0] + moved[0], slot[1] + moved[1]];
         // Where it touched down: its last sample.
         let Some(s) = d.last() else { continue };
         if inside(slot) && clear(slot) {

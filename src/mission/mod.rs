@@ -675,7 +675,7 @@ impl Mission {
         }
     }
 
-    /// Every follower's reference on its slot (within the settle tolerance).
+    /// Every follower's reference on its slot (within `ON_SLOT_M`).
     /// (One that cannot get there — a slot outside the fence or taken — is
     /// given up on when the followers stop making progress: see `Settle`.)
     fn on_slots(&self) -> bool {
@@ -683,7 +683,7 @@ impl Mission {
             .stretch_m
             .iter()
             .skip(1)
-            .all(|lag| *lag < self.cfg.settle_tolerance_m)
+            .all(|lag| *lag < ON_SLOT_M)
     }
 
     /// Every drone slower than the settle speed (horizontally).
@@ -768,6 +768,10 @@ const MAX_SETTLE_S: f64 = 30.0;
 
 /// A held drone counts as in place this close to its hold point (m).
 const HOLD_TOLERANCE_M: f64 = 0.05;
+/// A follower's reference is on its slot this close to it (m): the landing
+/// bound less what the hold may leave, so a follower that lands where it
+/// was held is within `report::LANDING_SLOT_M` of its slot.
+const ON_SLOT_M: f64 = crate::report::LANDING_SLOT_M - HOLD_TOLERANCE_M;
 
 #[cfg(test)]
 mod tests;

@@ -1,12 +1,19 @@
 //! Where the followers touched down against their formation slots, from a
-//! flight's trajectory and its scene alone: the slot is the one the mission
-//! recorded (leader + offset) at the last sample that has slots for every
-//! follower; a slot counts only where it was clear there — inside the
-//! geofence and clear of every obstacle's surface (gate posts as stands) by
-//! [`PERSON_CLEAR_M`] for a person or the hard margin for a stand. Slots that
-//! were not clear are counted apart: no follower can land on them. Pure.
-//! Used by `db build`'s objective; `tests/mission_random.rs` measures the
-//! same on its own, so that the test does not rest on this code.
+//! flight's trajectory and its scene alone. The slot is the offset from the
+//! leader the mission recorded (slot − leader) at the last sample that has
+//! slots for every follower, laid from where the leader touched down: the
+//! hold before the landing stops each drone one onboard-integral pull short
+//! of its reference and the landing carries it there (`control::swarm::
+//! hold`), so the whole swarm moves on by that pull after the last slot was
+//! recorded (0.14–0.16 m where a fast leader braked at its goal), and a slot
+//! taken from the leader before that move was missed by a follower that
+//! landed in formation. A slot counts only where it is clear at touchdown —
+//! inside the geofence and clear of every obstacle's surface (gate posts as
+//! stands) by [`PERSON_CLEAR_M`] for a person or the hard margin for a
+//! stand. Slots that were not clear are counted apart: no follower can land
+//! on them. Pure. Used by `db build`'s objective; `tests/mission_random.rs`
+//! measures the same on its own, so that the test does not rest on this
+//! code.
 
 use super::trajectory::Trajectory;
 use crate::control::ControlConfig;
@@ -40,9 +47,17 @@ pub fn landing(scene: &Scene, traj: &Trajectory) -> Landing {
     else {
         return Landing::default();
     };
-    let Some(t) = samples.first().and_then(|d| d.get(k)).map(|s| s.t_s) else {
+    // The leader when the slots were last recorded, and where (and when)
+    // it touched down.
+    let Some((lead_k, lead_down)) = samples.first().and_then(|d| Some((d.get(k)?, d.last()?)))
+    else {
         return Landing::default();
     };
+    let t = lead_down.t_s;
+    let moved = [
+        lead_down.pos_m[0] - lead_k.pos_m[0],
+        lead_down.pos_m[1] - lead_k.pos_m[1],
+    ];
     let m = cfg.geofence_margin_m;
     let a = &scene.arena;
     let inside =
@@ -78,6 +93,7 @@ pub fn landing(scene: &Scene, traj: &Trajectory) -> Landing {
         let Some(slot) = d.get(k).and_then(|s| s.slot_m) else {
             continue;
         };
+        let slot = [slot[0] + moved[0], slot[1] + moved[1]];
         // Where it touched down: its last sample.
         let Some(s) = d.last() else { continue };
         if inside(slot) && clear(slot) {
@@ -139,5 +155,33 @@ mod tests {
         let l = landing(&scene, &t);
         assert_eq!(l.blocked_slots, 2);
         assert!((l.off_clear_slot_m - 0.1).abs() < 1e-9, "{l:?}");
+    }
+
+    #[test]
+    fn the_slot_moves_with_the_leader_that_touched_down_further_on() {
+        let scene = Scene::from_json_str(
+            r#"{"version": 1, "name": "t", "arena": {"min": [-2, -2], "max": [2, 2], "ceiling": 2.5},
+                "altitude": 1.0, "start": [-1.5, 0], "goal": [1.0, 0],
+                "swarm": {"followers": 2}, "obstacles": []}"#,
+            "test",
+        )
+        .unwrap();
+        let mut t = Trajectory::new(vec![Role::Leader, Role::Follower, Role::Follower]);
+        // The slots recorded until t = 1 s with the leader at x = 0.8; the
+        // leader then touches down 0.15 m further on, follower 1 with it
+        // (in formation), follower 2 0.05 m beyond its slot laid from there
+        // (0.2 m beyond the slot as recorded).
+        let slots = [[0.8, 0.5], [0.8, -0.5]];
+        for k in 0..4 {
+            let ts = k as f64 * 0.5;
+            let on = if ts <= 1.0 { 0.0 } else { 0.15 };
+            t.push(0, sample(ts, [0.8 + on, 0.0], None));
+            let slot = |f: usize| (ts <= 1.0).then_some(slots[f]);
+            t.push(1, sample(ts, [0.8 + on, 0.5], slot(0)));
+            t.push(2, sample(ts, [0.8 + on * 4.0 / 3.0, -0.5], slot(1)));
+        }
+        let l = landing(&scene, &t);
+        assert_eq!(l.blocked_slots, 0);
+        assert!((l.off_clear_slot_m - 0.05).abs() < 1e-9, "{l:?}");
     }
 }
