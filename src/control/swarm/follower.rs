@@ -246,10 +246,12 @@ pub(super) fn detour(
         return (v, 0.0);
     };
     let circles = &*circles;
-    // The first circle outside `skip` the ray p + t·dir (0 < t ≤ len) enters.
-    let first_hit = |dir: Vector2<f64>, len: f64, skip: &[bool]| {
+    // The first circle outside `skip` and among the first `upto` (the
+    // obstacles come first, then the drones' discs) the ray p + t·dir
+    // (0 < t ≤ len) enters.
+    let first_hit = |dir: Vector2<f64>, len: f64, skip: &[bool], upto: usize| {
         let mut first: Option<(f64, usize)> = None;
-        for (k, &(c, r)) in circles.iter().enumerate() {
+        for (k, &(c, r)) in circles.iter().enumerate().take(upto) {
             if skip.get(k).copied().unwrap_or(false) {
                 continue;
             }
@@ -267,7 +269,7 @@ pub(super) fn detour(
         }
         first
     };
-    let Some((_, k)) = first_hit(dir, len, &[]) else {
+    let Some((_, k)) = first_hit(dir, len, &[], circles.len()) else {
         return (v, 0.0);
     };
     grouped.clear();
@@ -349,8 +351,8 @@ pub(super) fn detour(
     ]
     .map(|(a, angle, reach, kept)| {
         let open = a < std::f64::consts::PI;
-        let clear = open
-            && first_hit(turn(angle), reach, grouped).is_none_or(|(_, j)| kept && j >= n_obstacles);
+        let upto = if kept { n_obstacles } else { circles.len() };
+        let clear = open && first_hit(turn(angle), reach, grouped, upto).is_none();
         (a, angle, open, clear)
     });
     let bias = |k: usize| {
@@ -578,6 +580,56 @@ mod tests {
             (angle - below).abs() < 1e-9 && side == -1.0,
             "kept: {angle} {side}"
         );
+    }
+
+    #[test]
+    fn an_obstacle_beyond_the_drone_still_closes_the_kept_side() {
+        let cfg = ControlConfig::default();
+        // A wide stand across the way from (0, 0) to (10, 0); the side below
+        // kept; a drone's disc 0.8 m along its tangent and a post 1.5 m
+        // along it, both clear of the straight way and of the stand's group.
+        let wide = ObstacleView::new(
+            Vector2::new(3.0, 0.0),
+            Vector2::zeros(),
+            1.0,
+            ObstacleKind::Hard,
+        );
+        let r = 1.0 + cfg.keep_out_m(&wide, DETOUR_SLACK_M);
+        let below = -(r / 3.0f64).asin();
+        let along = |t: f64| Vector2::new(below.cos(), below.sin()) * t;
+        let disc = Disc {
+            centre_m: along(0.8),
+            radius_m: 0.05,
+        };
+        let post = ObstacleView::new(along(1.5), Vector2::zeros(), 0.02, ObstacleKind::Hard);
+        let r_post = 0.02 + cfg.keep_out_m(&post, DETOUR_SLACK_M);
+        assert!(post.pos_m.y.abs() > r_post, "the post is off the way");
+        let gap = (post.pos_m - wide.pos_m).norm() - r - r_post;
+        assert!(gap > DETOUR_GROUP_GAP_M, "not grouped: {gap}");
+        let go = |near: &[ObstacleView]| {
+            let (v, side) = detour(
+                &cfg,
+                Vector2::zeros(),
+                Vector2::new(1.0, 0.0),
+                Vector2::new(10.0, 0.0),
+                near,
+                &[disc],
+                &mut Vec::new(),
+                &mut Vec::new(),
+                -1.0,
+                &[],
+            );
+            (v.y.atan2(v.x), side)
+        };
+        // The drone alone does not close the kept side …
+        let (angle, side) = go(&[wide]);
+        assert!(
+            (angle - below).abs() < 1e-9 && side == -1.0,
+            "{angle} {side}"
+        );
+        // … the post beyond it does.
+        let (angle, side) = go(&[wide, post]);
+        assert!(angle > 0.0 && side == 1.0, "{angle} {side}");
     }
 
     #[test]
