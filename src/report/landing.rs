@@ -5,7 +5,7 @@
 //! hold before the landing stops each drone one onboard-integral pull short
 //! of its reference and the landing carries it there (`control::swarm::
 //! hold`), so the whole swarm moves on by that pull after the last slot was
-//! recorded (0.14–0.16 m where a fast leader braked at its goal), and a slot
+//! recorded (0.13–0.16 m where a fast leader braked at its goal), and a slot
 //! taken from the leader before that move was missed by a follower that
 //! landed in formation. A slot counts only where it is clear at touchdown —
 //! inside the geofence and clear of every obstacle's surface (gate posts as
