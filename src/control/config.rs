@@ -129,8 +129,10 @@ pub struct ControlConfig {
     pub pace_c_per_rad: f64,
     /// The leader waits for a follower that lags: a reference further than
     /// `stretch_free_frac` × c from its slot (beyond its obstacle
-    /// deflection: its link's trail plus whatever holds it back) lowers the
-    /// leader's speed cap linearly, to zero at `stretch_stop_frac` × c. No
+    /// deflection: its link's trail plus whatever holds it back; less any
+    /// part of that ahead along the leader's way, which the leader's flying
+    /// on closes) lowers the leader's speed cap linearly, to zero at
+    /// `stretch_stop_frac` × c. No
     /// floor: the wait ends when the follower closes in, or when it is
     /// stuck (held still, or not closing in while waited for, for 1.5 s).
     pub stretch_free_frac: f64,
@@ -503,6 +505,10 @@ pub mod tuning {
     pub const STUCK_RATE_MPS: f64 = 0.05;
     /// … so a reference that moved less than this in `STUCK_AFTER_S` (m).
     pub const STUCK_MOVE_M: f64 = STUCK_RATE_MPS * STUCK_AFTER_S;
+    /// A leader's planned velocity below this (m/s) gives no way to judge
+    /// which part of a lag lies ahead (at rest: the first tick, the goal);
+    /// the whole lag is waited for. Any faster plan, however slow, has one.
+    pub const WAY_MIN_MPS: f64 = 1e-3;
     /// The leader waits for the `⌈N / WAIT_RANK_PER⌉`-th most stretched of its
     /// N followers (—): for up to 10 followers the most stretched one, as a
     /// ring of links should; in a large swarm the formation's pace is not held

@@ -4,7 +4,7 @@
 
 use super::*;
 use crate::control::config::tuning::{
-    DETOUR_GROUP_GAP_M, DETOUR_SLACK_M, DETOUR_STILL_MPS, DETOUR_SWITCH_RAD,
+    DETOUR_GROUP_GAP_M, DETOUR_SLACK_M, DETOUR_STILL_MPS, DETOUR_SWITCH_RAD, WAY_MIN_MPS,
 };
 
 /// Two ways round that turn within this (rad) of each other turn alike.
@@ -161,11 +161,30 @@ impl SwarmController {
         let p = self.safe_step(prev.p, step, dt, fence);
         // How far the reference is from where its link puts it, beyond the
         // deflection around obstacles: what the leader waits for.
-        self.lag_m[i] = (p - slot_m - defl.offset_m()).norm();
+        let lag = p - slot_m - defl.offset_m();
+        self.lag_m[i] = lag.norm();
+        self.wait_lag_m[i] = wait_lag_m(lag, self.leader_plan_v);
         Ref {
             p,
             v: (p - prev.p) / dt,
         }
+    }
+}
+
+/// The part of a follower's lag `lag` (its reference less its place, m)
+/// that the leader waits for, flying at `plan_v` (m/s): the lag without its
+/// part ahead along the leader's way. A follower ahead of its place (a ring
+/// drone in front of the leader that the fold puts in a row behind it) has
+/// that part closed by the leader flying on, not by the leader waiting:
+/// waited for, it stays in front, held there by the leader it must let by
+/// (between two people before a gate the leader crawled for 6 s so).
+fn wait_lag_m(lag: Vector2<f64>, plan_v: Vector2<f64>) -> f64 {
+    match plan_v.try_normalize(WAY_MIN_MPS) {
+        Some(way) => {
+            let ahead = lag.dot(&way).max(0.0);
+            (lag.norm_squared() - ahead * ahead).max(0.0).sqrt()
+        }
+        None => lag.norm(),
     }
 }
 
@@ -453,6 +472,22 @@ mod tests {
     use super::*;
     use crate::control::apf::tests::stand;
     use crate::params::ObstacleKind;
+
+    #[test]
+    fn the_leader_waits_for_a_lag_its_flying_on_would_lengthen_not_for_one_it_closes() {
+        let east = Vector2::new(0.4, 0.0);
+        // Behind its place (the reference west of it): all of it.
+        assert!((wait_lag_m(Vector2::new(-1.0, 0.0), east) - 1.0).abs() < 1e-12);
+        // Ahead of its place (a ring drone in front folding into a row
+        // behind): the leader flying on closes it, nothing to wait for.
+        assert_eq!(wait_lag_m(Vector2::new(1.0, 0.0), east), 0.0);
+        // Ahead and beside it: only the part across the way.
+        assert!((wait_lag_m(Vector2::new(0.6, 0.8), east) - 0.8).abs() < 1e-12);
+        assert!((wait_lag_m(Vector2::new(-0.6, 0.8), east) - 1.0).abs() < 1e-12);
+        // A leader at rest has no way: the whole lag.
+        let rest = Vector2::new(WAY_MIN_MPS / 2.0, 0.0);
+        assert!((wait_lag_m(Vector2::new(1.0, 0.0), rest) - 1.0).abs() < 1e-12);
+    }
 
     /// The detour's heading from (−1.5, 0) toward (1.5, 0) at 1 m/s: its
     /// angle from +x (counter-clockwise positive) and the side returned.

@@ -54,7 +54,7 @@ impl SwarmController {
         let cap = wait_cap(
             &self.params,
             &cfg,
-            &self.lag_m,
+            &self.wait_lag_m,
             &self.stuck_s,
             &mut self.wait_scratch,
         ) * apf::soft_speed_cap(&cfg, prev.p, self.cruise_mps, inp.obstacles);
@@ -117,7 +117,8 @@ pub fn cruise_speed_mps(p: &ImpedanceParams, cfg: &ControlConfig) -> f64 {
 /// The leader's waiting factor (0–1): 1 while the links are stretched less
 /// than `stretch_free_frac` × c, falling to 0 at `stretch_stop_frac` × c;
 /// the stretch is the `WAIT_RANK_PER` rank of the followers not stuck for
-/// `STUCK_AFTER_S`. `scratch` is reused between ticks.
+/// `STUCK_AFTER_S`, of their lags as waited for (`lags_m`: without the part
+/// ahead along the leader's way). `scratch` is reused between ticks.
 pub(super) fn wait_cap(
     p: &ImpedanceParams,
     cfg: &ControlConfig,

@@ -62,6 +62,9 @@ pub struct SwarmController {
     lag_m: Vec<f64>,
     /// The lags as the tick began: who gives way to whom (`separation`).
     row_lag_m: Vec<f64>,
+    /// Per follower: the part of its lag the leader waits for (m): the lag
+    /// less what of it lies ahead along the leader's way (`follower`).
+    wait_lag_m: Vec<f64>,
     /// Scratch for the leader's wait (`leader::wait_cap`).
     wait_scratch: Vec<f64>,
     /// Scratch for `push_drone_discs`: the discs of drones giving way.
@@ -213,6 +216,7 @@ impl SwarmController {
             takeoff_m: None,
             lag_m: vec![0.0; followers],
             row_lag_m: vec![0.0; followers],
+            wait_lag_m: vec![0.0; followers],
             wait_scratch: Vec::with_capacity(followers),
             yield_discs: Vec::new(),
             stuck_anchor_m: vec![Vector2::zeros(); followers],
@@ -531,6 +535,7 @@ impl SwarmController {
             };
             self.links[i] = LinkState::default();
             self.lag_m[i] = (p - slot).norm();
+            self.wait_lag_m[i] = self.lag_m[i];
             self.stuck_anchor_m[i] = p;
         }
         self.setpoints.clear();
