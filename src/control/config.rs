@@ -505,6 +505,18 @@ pub mod tuning {
     pub const STUCK_RATE_MPS: f64 = 0.05;
     /// … so a reference that moved less than this in `STUCK_AFTER_S` (m).
     pub const STUCK_MOVE_M: f64 = STUCK_RATE_MPS * STUCK_AFTER_S;
+    /// Two followers trade slots (`swarm::trade`) when that shortens their
+    /// summed squared distance to their slots by more than (this × c)²
+    /// (—): a pair on each other's sides gains about 2·(2c)², one beside the
+    /// other's slot on its way to its own gains nothing, and the margin keeps
+    /// two drones near the middle between their slots from trading back and
+    /// forth.
+    pub const TRADE_GAIN_FRAC: f64 = 0.5;
+    /// … looking for a partner among the slots within this many separations
+    /// (—) of a lagging follower: the pairs it untangles are a formation's
+    /// width apart; a follower farther off is flying to its slot anyway, and
+    /// looking farther would make a 1000-follower tick quadratic.
+    pub const TRADE_REACH_SPACINGS: f64 = 4.0;
     /// A leader's planned velocity below this (m/s) gives no way to judge
     /// which part of a lag lies ahead (at rest: the first tick, the goal);
     /// the whole lag is waited for. Any faster plan, however slow, has one.

@@ -448,6 +448,13 @@ impl GatePassage {
         }
     }
 
+    /// Followers `i` and `j` trade their rows (see `swarm::trade`).
+    pub fn swap_rows(&mut self, i: usize, j: usize) {
+        if i < self.folded.len() && j < self.folded.len() {
+            self.folded.swap(i, j);
+        }
+    }
+
     /// The folded offsets (for tests and plots).
     pub fn folded(&self) -> &[Vector2<f64>] {
         &self.folded

@@ -55,7 +55,8 @@
 //!    between a gate's posts (and between the still obstacles before and
 //!    just past it) while the swarm passes it, each row its distance back
 //!    along the leader's trail (`trail`), so the column bends round what
-//!    the leader went round. Each follower has a
+//!    the leader went round. Two followers that stand nearer each other's
+//!    slots than their own trade them (`swarm::trade`). Each follower has a
 //!    link, the paper's ODE m·Δẍ + d·Δẋ + k·Δx = −F·v_leader (plus a damped
 //!    end stop beyond `max_stretch_m`), integrated exactly (matrix
 //!    exponential, stable for every m, k, d > 0 at any rate) and driven by
@@ -74,7 +75,9 @@
 //!    m and grows with F. It waits for a follower lagging more than
 //!    `stretch_free_frac` × c behind where its link puts it (full stop at
 //!    `stretch_stop_frac` × c), unless that follower is stuck (held still,
-//!    or not closing in while waited for, for 1.5 s). Separately, every
+//!    or not closing in while waited for, for 1.5 s); of a follower ahead
+//!    of its place only the part of the lag across the leader's way counts
+//!    (flying on closes the rest). Separately, every
 //!    drone is capped at `soft_speed_mps` near people (the obstacle kinds
 //!    nearby, not the parameters).
 //! 4. **Obstacle links** (`obstacle_link`): within r_imp = 0.65 m of an

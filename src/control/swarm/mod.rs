@@ -3,9 +3,10 @@
 //! the link ODE states and the scratch buffers that keep a tick
 //! allocation-free; the laws themselves live in the sibling modules. The
 //! tick's stages are split by file: `leader` (pace, waiting, the APF step),
-//! `follower` (links, slots, the follower's own way round), `separation`
-//! (drone–drone discs and push), `hold` (stage 9 and the hold before
-//! landing); this file owns the state, the set-up and the tick's order.
+//! `follower` (links, slots, the follower's own way round), `trade` (two
+//! followers swapping slots), `separation` (drone–drone discs and push),
+//! `hold` (stage 9 and the hold before landing); this file owns the state,
+//! the set-up and the tick's order.
 
 use super::apf::{self, LeaderInput, LeaderPlanner};
 use super::config::tuning::SIGHT_CLEARANCE_FRACTION;
@@ -28,6 +29,7 @@ mod follower;
 mod hold;
 mod leader;
 mod separation;
+mod trade;
 
 use leader::cruise_speed_mps;
 
@@ -109,6 +111,9 @@ pub struct SwarmController {
     near_reach_m: f64,
     drone_pts: Vec<Vector2<f64>>,
     drone_grid: Grid,
+    /// Scratch for `trade`: the slots' positions and their grid.
+    trade_pts: Vec<Vector2<f64>>,
+    trade_grid: Grid,
     near: Vec<ObstacleView>,
     /// This tick's obstacles with their narrow passages marked (`passage`).
     views: Vec<ObstacleView>,
@@ -238,6 +243,8 @@ impl SwarmController {
             obstacle_grid: Grid::new(),
             near_reach_m: 0.0,
             drone_grid: Grid::new(),
+            trade_pts: Vec::with_capacity(followers),
+            trade_grid: Grid::new(),
             near: Vec::new(),
             views: Vec::new(),
             discs: Vec::new(),
@@ -487,6 +494,7 @@ impl SwarmController {
         };
         self.step_leader(inp, &fence, target, dt);
         self.fold_slots(goal.0, dt);
+        self.trade_slots();
         self.row_lag_m.copy_from_slice(&self.lag_m);
         for i in 0..self.followers.len() {
             let r = self.step_follower(i, inp, &fence, dt);
