@@ -16,7 +16,7 @@
 use super::config::tuning::{
     DETOUR_FACTOR, DETOUR_M, D_MIN_M, ESCAPE_ATTRACTION, ESCAPE_TANGENT, GUARD_PUSH_OUT_PER_S,
     PLAN_SLACK_TIGHT_M, PLAN_SLACK_WIDE_M, REPLAN_GOAL_MOVE_M, REPLAN_S, STALL_MIN_CAP_MPS,
-    STILL_MPS, SWEEP_S, SWEEP_STEPS,
+    STILL_MPS, SWEEP_MAX_S, SWEEP_STEP_S,
 };
 use super::config::ControlConfig;
 use super::nav::{Blocker, NavGrid, Wall};
@@ -130,6 +130,11 @@ pub struct LeaderInput<'a> {
     /// Lines no way may cross: a gate's line beside its posts, which the
     /// safety stage never lets a drone cross (`GatePassage::keep_between`).
     pub walls: &'a [Wall],
+    /// The leader's cruise speed (m/s) and the formation's reach round it
+    /// (m): how soon the swarm can be somewhere, and how wide a berth it
+    /// needs, when a walker's way is swept (`fill_blockers`).
+    pub cruise_mps: f64,
+    pub extent_m: f64,
 }
 
 /// The leader's planner memory.
@@ -247,12 +252,24 @@ impl LeaderPlanner {
                 push += to_goal * (cfg.k_rep * excess * excess * u / cfg.goal_fade_m);
             }
             let t = perp(n);
-            if self.sides[j] == 0.0 {
-                let s = t.dot(&to_goal) + 0.5 * t.dot(&inp.vel_mps);
-                self.sides[j] = if s.abs() < 1e-3 {
-                    self.tie_side
+            // A still obstacle keeps the side first chosen (no dithering); a
+            // moving one is circled on the side the carrot is on now: the
+            // planner's way round it changes as it moves (its wake opens), and
+            // a side kept from before drove the leader along ahead of a walker
+            // while the way went round its back.
+            let moving = o.vel_mps.norm() > STILL_MPS;
+            if self.sides[j] == 0.0 || moving {
+                let s = if moving {
+                    t.dot(&to_goal)
                 } else {
+                    t.dot(&to_goal) + 0.5 * t.dot(&inp.vel_mps)
+                };
+                self.sides[j] = if s.abs() >= 1e-3 {
                     s.signum()
+                } else if self.sides[j] != 0.0 {
+                    self.sides[j]
+                } else {
+                    self.tie_side
                 };
             }
             // Circulate only as much as the obstacle stands in the way; when
@@ -351,9 +368,10 @@ impl LeaderPlanner {
 }
 
 /// The planner's discs: each obstacle inflated by its margin + `slack_m`
-/// (capped by its narrow passages' room when `narrow`), a moving one also
-/// where it is about to be (so the leader passes behind it, not ahead),
-/// except where the leader already is.
+/// (capped by its narrow passages' room when `narrow`), and a moving one also
+/// where it will be when the swarm would meet it there (`sweep_blocks`), so
+/// the leader passes behind a walker, or in front only with time to spare;
+/// never where the leader already is.
 fn fill_blockers(
     out: &mut Vec<Blocker>,
     cfg: &ControlConfig,
@@ -373,16 +391,31 @@ fn fill_blockers(
             centre_m: o.pos_m,
             radius_m,
         });
-        if o.vel_mps.norm() > STILL_MPS {
-            for k in 1..=SWEEP_STEPS {
-                let c = o.pos_m + o.vel_mps * (SWEEP_S * k as f64 / SWEEP_STEPS as f64);
-                if (c - inp.pos_m).norm() > radius_m + 0.1 {
-                    out.push(Blocker {
-                        centre_m: c,
-                        radius_m,
-                    });
-                }
+        let speed = o.vel_mps.norm();
+        if speed <= STILL_MPS {
+            continue;
+        }
+        // Discs overlapping by at least a radius, up to the horizon or
+        // until the obstacle is past the fence.
+        let step_s = SWEEP_STEP_S.min(radius_m / speed);
+        let clear_s = (radius_m + inp.extent_m) / speed;
+        let mut ahead_s = step_s;
+        while ahead_s <= SWEEP_MAX_S {
+            let c = o.pos_m + o.vel_mps * ahead_s;
+            if (c - inp.fence.clamp(c)).norm() > radius_m {
+                break;
             }
+            let arrive_s = (c - inp.pos_m).norm() / inp.cruise_mps.max(STILL_MPS);
+            if arrive_s + clear_s < ahead_s {
+                break; // from here on the swarm is past before the walker comes
+            }
+            if arrive_s < ahead_s + clear_s && (c - inp.pos_m).norm() > radius_m + 0.1 {
+                out.push(Blocker {
+                    centre_m: c,
+                    radius_m,
+                });
+            }
+            ahead_s += step_s;
         }
     }
 }
@@ -426,6 +459,8 @@ pub(crate) mod tests {
             speed_cap_mps: 1.0,
             waypoint: false,
             walls: &[],
+            cruise_mps: 1.0,
+            extent_m: 0.0,
         }
     }
 
@@ -454,10 +489,10 @@ pub(crate) mod tests {
         );
     }
 
-    /// A person walking across the way ahead is passed behind: its sweep
-    /// reaches far enough that going round its front is the longer way.
-    /// (With a 2 s sweep the way round its front was the shorter one, and
-    /// the leader took it.)
+    /// A person walking across a soft swarm's way ahead is passed behind:
+    /// its way is shut far enough that going round its front is the longer
+    /// way. (With a 2 s sweep the way round its front was the shorter one,
+    /// and the leader took it.)
     #[test]
     fn a_walker_crossing_the_way_is_passed_behind() {
         let cfg = ControlConfig::default();
@@ -472,9 +507,98 @@ pub(crate) mod tests {
             ObstacleKind::Soft,
         );
         let obs = [walker];
-        let v = pl.desired_velocity(&cfg, &input(Vector2::new(-2.0, 0.0), &obs, &f));
+        let mut inp = input(Vector2::new(-2.0, 0.0), &obs, &f);
+        (inp.cruise_mps, inp.extent_m, inp.speed_cap_mps) = (0.6, 0.7, 0.6);
+        let v = pl.desired_velocity(&cfg, &inp);
         assert!(v.norm() > 0.5, "it flies on: {v:?}");
         assert!(v.y < -0.1, "it heads for the walker's back (-y): {v:?}");
+    }
+
+    /// The walker's way is blocked only where the swarm would meet it: up
+    /// to where the leader, at its cruise speed, would be past with the
+    /// walker's clearing time to spare, and not where the walker will have
+    /// moved on by the time the leader gets there (its wake).
+    #[test]
+    fn a_walkers_way_is_blocked_where_the_swarm_would_meet_it() {
+        let cfg = ControlConfig::default();
+        let f = fence();
+        let speed = 0.4;
+        let walker = ObstacleView::new(
+            Vector2::new(0.0, -2.0),
+            Vector2::new(0.0, speed),
+            0.25,
+            ObstacleKind::Soft,
+        );
+        let obs = [walker];
+        let radius = 0.25 + cfg.margin_m(ObstacleKind::Soft);
+        let ahead = |p: Vector2<f64>, cruise: f64, extent: f64| {
+            let mut inp = input(p, &obs, &f);
+            inp.cruise_mps = cruise;
+            inp.extent_m = extent;
+            let mut out = Vec::new();
+            fill_blockers(&mut out, &cfg, &inp, 0.0, false);
+            assert_eq!(out[0].centre_m, walker.pos_m, "the walker itself");
+            assert!(out.iter().all(|b| (b.radius_m - radius).abs() < 1e-12));
+            out[1..]
+                .iter()
+                .map(|b| (b.centre_m.y - walker.pos_m.y) / speed)
+                .collect::<Vec<f64>>()
+        };
+        // A leader 1 m beside the walker's way, 2 m on: blocked from just
+        // ahead of the walker up to where the leader, at 1 m/s, would be
+        // across first with the walker's clearing time (its keep-out and the
+        // 0.7 m reach, at 0.4 m/s: 3.4 s) to spare: 4 s ahead, 0.4 m short
+        // of the leader's side (0.2 m short, 4.5 s ahead, it would be there
+        // in 1.0 s, 3.5 s before the walker).
+        let near = ahead(Vector2::new(-1.0, 0.0), 1.0, 0.7);
+        assert!(near[0] <= SWEEP_STEP_S + 1e-9, "{near:?}");
+        let last = *near.last().unwrap();
+        assert!((last - 4.0).abs() < 1e-9, "{near:?}");
+        // The same leader twice as slow: the way stays shut for longer.
+        let slow = ahead(Vector2::new(-1.0, 0.0), 0.5, 0.7);
+        assert!(*slow.last().unwrap() > last + 0.4, "{slow:?}");
+        // A lone leader 4 m to the side of the walker's way arrives after the
+        // walker has left the first stretch of it: that stretch is open.
+        let far = ahead(Vector2::new(-4.0, 0.0), 1.0, 0.0);
+        // It arrives in about 4 s: blocked only where the walker will be
+        // within its clearing time (1.6 s) of then.
+        assert!(
+            far[0] > 2.0 && *far.last().unwrap() < 6.0,
+            "the wake is open: {far:?}"
+        );
+    }
+
+    /// A moving obstacle is circled on the side its way round is now (the
+    /// carrot's); a still one keeps the side it was first circled on.
+    #[test]
+    fn a_walker_is_circled_on_the_carrots_side_a_stand_on_its_first() {
+        let cfg = ControlConfig::default();
+        let f = fence();
+        let circled = |vel: Vector2<f64>| {
+            let mut pl = LeaderPlanner::new();
+            let o = ObstacleView::new(Vector2::new(0.0, 0.0), vel, 0.25, ObstacleKind::Soft);
+            let obs = [o];
+            // First met heading +x with the goal up (+y)...
+            let p = Vector2::new(-0.8, -0.05);
+            let mut inp = input(p, &obs, &f);
+            inp.goal_m = Vector2::new(-0.8, 2.0);
+            inp.vel_mps = Vector2::new(0.5, 0.0);
+            pl.desired_velocity(&cfg, &inp);
+            let first = pl.sides[0];
+            // ... then with the goal down (-y).
+            inp.goal_m = Vector2::new(-0.8, -2.0);
+            inp.vel_mps = Vector2::zeros();
+            inp.t_s = 0.5;
+            pl.desired_velocity(&cfg, &inp);
+            (first, pl.sides[0])
+        };
+        let (first, then) = circled(Vector2::zeros());
+        assert!(first != 0.0 && then == first, "a still one keeps its side");
+        let (first, then) = circled(Vector2::new(0.0, 0.1));
+        assert!(
+            first != 0.0 && then == -first,
+            "a walker follows the way round"
+        );
     }
 
     #[test]

@@ -393,17 +393,22 @@ pub mod tuning {
     /// The free width a narrow passage keeps between the two shrunk keep-outs
     /// (m): two cells of the planner's grid, so its field always gets through.
     pub const PASSAGE_WIDTH_M: f64 = 2.0 * CELL_M;
-    /// A moving obstacle blocks the planner's grid along its next `SWEEP_S`
-    /// seconds of motion (s), sampled in `SWEEP_STEPS` discs (one per
-    /// 0.5 s, so a walker's discs overlap up to 1.3 m/s). 6 s is about the
-    /// time a person walking at 0.45 m/s takes to cross the band a swarm
-    /// flies in (the formation's width 2c ≈ 1.4 m plus a person's keep-out
-    /// each side, ≈ 2.7 m): a shorter sweep leaves the way in front of a
-    /// walker open, and a leader that takes it is chased ahead of the
-    /// walker by its repulsion and turns back (2 s gave detours of 1.5–3 m
-    /// in the real-flight rooms of `tests/mission_sim.rs`).
-    pub const SWEEP_S: f64 = 6.0;
-    pub const SWEEP_STEPS: usize = 12;
+    /// A moving obstacle blocks the planner's grid along its way ahead
+    /// wherever the swarm, flying there straight at its cruise speed, would
+    /// meet it: arriving less than the time the obstacle takes to move its
+    /// keep-out plus the formation's reach (`clear`) before or after it. So
+    /// the way in front of a walker stays shut until the swarm would be past
+    /// with that time to spare, and its wake opens as the walker moves on:
+    /// the leader passes behind a walker crossing its way, and its choice
+    /// holds as the walker walks (a sweep of fixed length, 6 s, left the
+    /// front open where the walker would be met, and a leader that took it
+    /// turned back: 1.5–3 m detours in the real-flight rooms of
+    /// `tests/mission_sim.rs`). Sampled every `SWEEP_STEP_S` (s; closer for
+    /// a fast obstacle, so neighbouring discs overlap by a radius) up to `SWEEP_MAX_S`
+    /// (s): beyond it a walker's course is a guess, and a walker slower than
+    /// the swarm is passed in front well within it.
+    pub const SWEEP_MAX_S: f64 = 15.0;
+    pub const SWEEP_STEP_S: f64 = 0.5;
     /// The roomy way is taken unless it is longer than this × the tight way + `DETOUR_M`.
     pub const DETOUR_FACTOR: f64 = 1.3;
     pub const DETOUR_M: f64 = 0.5;

@@ -71,6 +71,8 @@ impl SwarmController {
                 speed_cap_mps: cap,
                 fence,
                 walls,
+                cruise_mps: self.cruise_mps,
+                extent_m: self.ring.iter().map(|o| o.norm()).fold(0.0, f64::max),
             },
         );
         // The planned velocity is the state (acceleration-limited); the
