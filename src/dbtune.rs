@@ -8,7 +8,10 @@
 //! The objective, in one place ([`objective`]), lower is better:
 //! - constraints, every flight: goal reached, no collision, at least
 //!   [`MIN_PERSON_CLEARANCE_M`] from every person, every drone through the
-//!   gate. A candidate that breaks one is infeasible, ranked by how much.
+//!   gate; and a soft (or mixed) set's cruise speed at least
+//!   [`SOFT_MIN_CRUISE_MPS`], the paper's soft pace (not flown if below),
+//!   unless no set at that pace meets the flights' constraints. A
+//!   candidate that breaks one is infeasible, ranked by how much.
 //! - soft (people; mixed scenes too): clearance from people first (the
 //!   worst flight's closest approach), then compliant, smooth motion — a
 //!   larger mean deflection around obstacles, a lower RMS jerk — and a
@@ -18,6 +21,7 @@
 //! - both: followers landing on their clear slots (each size's worst
 //!   landing beyond `report::LANDING_SLOT_M`, `report::landing`).
 
+use crate::control::{cruise_speed_mps, ControlConfig};
 use crate::flight::{self, FlightConfig};
 use crate::params::{ImpedanceParams, ObstacleKind, SafeRanges, SceneKind};
 use crate::report::{self, Trajectory};
@@ -28,6 +32,13 @@ use serde::Serialize;
 /// The closest a drone may come to a person in any tuning flight (m): the
 /// bound a landing slot is judged clear by, too (`report::PERSON_CLEAR_M`).
 pub const MIN_PERSON_CLEARANCE_M: f64 = report::PERSON_CLEAR_M;
+/// The slowest cruise speed a soft or mixed set may have (m/s; the
+/// leader's pace its links allow, `control::cruise_speed_mps`): the paper's
+/// real soft flights peaked at 0.6 m/s (a person walking) and 0.7 m/s
+/// (standing people). Without it the search, which weighs smooth, compliant
+/// motion far above time, chose links that fly at 0.43 m/s (the paper's
+/// scene 2: 19.9 s to the goal).
+pub const SOFT_MIN_CRUISE_MPS: f64 = 0.6;
 /// Follower counts every candidate is flown with (the paper: 2, then 4).
 pub const FOLLOWERS: [u32; 2] = [2, 4];
 /// A walking person sets off up to this much later on another seed (s).
@@ -136,6 +147,10 @@ impl Evaluation {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tuned {
     pub best: Evaluation,
+    /// Whether the best set was searched for with the soft pace bound
+    /// ([`SOFT_MIN_CRUISE_MPS`]); false where no set at that pace met the
+    /// flights' constraints and the box was searched again without it.
+    pub paced: bool,
     pub seeds: Vec<u64>,
     pub evaluations: usize,
     pub flights: usize,
@@ -143,7 +158,9 @@ pub struct Tuned {
 
 /// The objective in words, as the database's provenance states it.
 pub const OBJECTIVE: &str = "constraints on every flight: goal reached, no collision, \
-    >= 0.3 m from every person, every drone through the gate. Minimised: soft (people, mixed) \
+    >= 0.3 m from every person, every drone through the gate; soft and mixed sets cruise at \
+    >= 0.6 m/s (SOFT_MIN_CRUISE_MPS; the leader's pace its links allow) unless no set at that \
+    pace meets the flights' constraints. Minimised: soft (people, mixed) \
     -2/m x the worst closest approach to a person - 0.5/m x mean deflection + 0.01 s^3/m x RMS \
     jerk + 0.01/s x time to goal; hard: 2/m x RMS slot error + 0.5/m x mean deflection + \
     0.05/s x time to goal; both + 2/m x (the worst follower's distance from its clear slot at \
@@ -335,14 +352,37 @@ pub fn objective(kind: Option<SceneKind>, sizes: &[SizeMetrics]) -> f64 {
         }
 }
 
-/// Fly and judge a batch of candidates (all their flights in parallel).
+/// How far a candidate's cruise speed falls short of the soft pace (m/s; 0
+/// for hard scenes, whose links all allow the full cruise).
+pub fn pace_shortfall_mps(kind: Option<SceneKind>, p: &ImpedanceParams) -> f64 {
+    match kind.map(SceneKind::range_kind) {
+        Some(ObstacleKind::Hard) => 0.0,
+        _ => (SOFT_MIN_CRUISE_MPS - cruise_speed_mps(p, &ControlConfig::default())).max(0.0),
+    }
+}
+
+/// Fly and judge a batch of candidates (all their flights in parallel); with
+/// `pace`, one short of the soft pace is not flown, and is infeasible by more
+/// than a failed flight.
 fn evaluate_all(
     scene: &Scene,
     kind: Option<SceneKind>,
     candidates: &[ImpedanceParams],
     seeds: &[u64],
+    pace: bool,
 ) -> Vec<Evaluation> {
+    let slow: Vec<f64> = candidates
+        .iter()
+        .map(|p| {
+            if pace {
+                pace_shortfall_mps(kind, p)
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let jobs: Vec<(usize, u32, u64)> = (0..candidates.len())
+        .filter(|&c| slow[c] == 0.0)
         .flat_map(|c| {
             FOLLOWERS
                 .iter()
@@ -362,7 +402,11 @@ fn evaluate_all(
                 .filter(|(i, _)| *i == c)
                 .map(|(_, r)| r)
                 .collect();
-            let violation: f64 = mine.iter().map(|r| r.violation).sum();
+            let violation: f64 = if slow[c] > 0.0 {
+                (FOLLOWERS.len() * seeds.len()) as f64 + 10.0 * slow[c]
+            } else {
+                mine.iter().map(|r| r.violation).sum()
+            };
             let sizes: Vec<SizeMetrics> = FOLLOWERS
                 .iter()
                 .map(|&n| size_metrics(n, mine.iter().copied().filter(|r| r.followers == n)))
@@ -407,17 +451,42 @@ fn size_metrics<'a>(
 /// candidates (and the box's centre), then local refinement around the best;
 /// where that meets no constraint set, more coarse points and refinement
 /// again (`SearchConfig::retry_coarse`). `seed` picks the flights' seeds and
-/// the coarse points.
+/// the coarse points. Safety before pace: where no set at the soft pace
+/// meets every flight's constraints (two people close together, whom only a
+/// slower swarm passes), the whole search runs again without the pace bound.
 pub fn tune(scene: &Scene, kind: Option<SceneKind>, search: SearchConfig, seed: u64) -> Tuned {
+    let paced = search_box(scene, kind, search, seed, true);
+    if paced.best.feasible() || kind == Some(SceneKind::Hard) {
+        return paced;
+    }
+    let free = search_box(scene, kind, search, seed, false);
+    Tuned {
+        evaluations: paced.evaluations + free.evaluations,
+        flights: paced.flights + free.flights,
+        ..free
+    }
+}
+
+fn search_box(
+    scene: &Scene,
+    kind: Option<SceneKind>,
+    search: SearchConfig,
+    seed: u64,
+    pace: bool,
+) -> Tuned {
     let b = safe_box(kind);
     let seeds: Vec<u64> = (0..u64::from(search.seeds.max(1)))
         .map(|k| seed * 1000 + k + 1)
         .collect();
-    let mut evaluations = 0;
+    let (mut evaluations, mut flown) = (0, 0);
     let mut eval = |us: &[[f64; 5]]| {
         let cands: Vec<ImpedanceParams> = us.iter().map(|u| params_at(b, *u)).collect();
         evaluations += cands.len();
-        evaluate_all(scene, kind, &cands, &seeds)
+        flown += cands
+            .iter()
+            .filter(|p| !pace || pace_shortfall_mps(kind, p) == 0.0)
+            .count();
+        evaluate_all(scene, kind, &cands, &seeds, pace)
     };
     let halton_from = |first: usize, count: usize| -> Vec<[f64; 5]> {
         (first as u64..(first + count) as u64)
@@ -437,9 +506,10 @@ pub fn tune(scene: &Scene, kind: Option<SceneKind>, search: SearchConfig, seed: 
         better_of(&mut best_u, &mut best, more.into_iter().zip(evals));
         refine(&mut best_u, &mut best, search.refine_rounds, &mut eval);
     }
-    let flights = evaluations * FOLLOWERS.len() * seeds.len();
+    let flights = flown * FOLLOWERS.len() * seeds.len();
     Tuned {
         best,
+        paced: pace,
         seeds,
         evaluations,
         flights,
@@ -506,6 +576,37 @@ mod tests {
             assert!(halton(i).iter().all(|x| (0.0..1.0).contains(x)));
         }
         assert_ne!(halton(1), halton(2));
+    }
+
+    /// A soft or mixed set slower than the paper's soft pace is infeasible
+    /// and not flown (its flights would be wasted); a hard one never is.
+    #[test]
+    fn soft_sets_below_the_papers_pace_are_infeasible_and_not_flown() {
+        let soft = Some(SceneKind::Soft);
+        // The paper's soft set cruises at 2.9 × 0.7 × √(0.5/5) = 0.64 m/s.
+        assert_eq!(pace_shortfall_mps(soft, &crate::params::EXAMPLE_SOFT), 0.0);
+        // The set the search chose for the paper's scene 2 without the
+        // bound: 2.9 × 0.87 × √(0.11/3.84) = 0.43 m/s.
+        let slow = ImpedanceParams {
+            mass: 3.84,
+            stiffness: 0.11,
+            damping: 1.67,
+            force: 0.28,
+            separation: 0.87,
+        };
+        let short = pace_shortfall_mps(Some(SceneKind::Mixed), &slow);
+        assert!((short - (0.6 - 0.427)).abs() < 0.005, "{short}");
+        assert_eq!(pace_shortfall_mps(Some(SceneKind::Hard), &slow), 0.0);
+        let scene = crate::scene::Scene::from_json_str(
+            r#"{"version": 1, "name": "open", "arena": {"min": [-2, -2], "max": [2, 2],
+                "ceiling": 2.5}, "altitude": 1.0, "start": [-1.5, 0], "goal": [1.5, 0],
+                "swarm": {"followers": 2}, "obstacles": []}"#,
+            "open",
+        )
+        .expect("a valid scene");
+        let e = evaluate_all(&scene, soft, &[slow], &[1], true);
+        assert!(!e[0].feasible() && e[0].violation > 2.0, "{:?}", e[0]);
+        assert!(e[0].sizes.iter().all(|s| s.flights == 0), "{:?}", e[0]);
     }
 
     #[test]

@@ -217,6 +217,7 @@ fn build(args: BuildArgs, global: &GlobalArgs) -> anyhow::Result<u8> {
                 }
                 metrics.insert("evaluations".into(), t.evaluations.into());
                 metrics.insert("flights".into(), t.flights.into());
+                metrics.insert("soft_pace_bound".into(), t.paced.into());
                 (
                     t.best.params,
                     Provenance {

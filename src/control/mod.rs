@@ -139,7 +139,7 @@ mod swarm;
 mod trail;
 
 pub use config::{ConfigError, ControlConfig, ObstacleLinkRule, MIN_OBSTACLE_DAMPING_RATIO};
-pub use swarm::SwarmController;
+pub use swarm::{cruise_speed_mps, SwarmController};
 
 use crate::params::ObstacleKind;
 use crate::scene::{Arena, Scene};

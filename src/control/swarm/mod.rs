@@ -31,7 +31,7 @@ mod leader;
 mod separation;
 mod trade;
 
-use leader::cruise_speed_mps;
+pub use leader::cruise_speed_mps;
 
 /// A reference: where a drone is told to be, and how fast that point moves.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
