@@ -51,7 +51,8 @@ pub struct BuildArgs {
     /// How parameters are chosen. `simulate`: a coarse-to-fine search of the
     /// Table 1 box of each scenario's kind, every candidate flown in the
     /// simulator (constraints: goal, no collision, 0.3 m from people,
-    /// through the gate; objective: soft — clearance, compliant smooth
+    /// through the gate, and soft or mixed sets cruising at 0.6 m/s or more
+    /// where any set that fast meets the others; objective: soft — clearance, compliant smooth
     /// motion; hard — tight formation, small deflection, short time).
     /// `provisional`: inside the box, untuned.
     #[arg(long, value_enum, default_value = "simulate")]
