@@ -369,7 +369,7 @@ impl LeaderPlanner {
 
 /// The planner's discs: each obstacle inflated by its margin + `slack_m`
 /// (capped by its narrow passages' room when `narrow`), and a moving one also
-/// where it will be when the swarm would meet it there (`sweep_blocks`), so
+/// where it will be when the swarm would meet it there (see the loop below), so
 /// the leader passes behind a walker, or in front only with time to spare;
 /// never where the leader already is.
 fn fill_blockers(
