@@ -138,8 +138,8 @@ pub struct ControlConfig {
     pub stretch_free_frac: f64,
     pub stretch_stop_frac: f64,
     /// References repel each other within this fraction of the formation's
-    /// spacing (the retrieved separation c for any swarm size): the drone
-    /// spacing follows c.
+    /// spacing (the retrieved separation c for any swarm size, times the
+    /// scale of a ring placement shrank): the drone spacing follows c.
     pub drone_sep_frac: f64,
     /// The safety stage keeps references at least this fraction of the
     /// formation's spacing apart …

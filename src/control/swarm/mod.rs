@@ -79,8 +79,10 @@ pub struct SwarmController {
     stuck_s: Vec<f64>,
     /// The leader's cruise speed its links allow (m/s; `cruise_speed_mps`).
     cruise_mps: f64,
+    /// References repel each other within this distance (m) …
     sep_m: f64,
-    /// The smallest distance the safety stage keeps between references.
+    /// … and the safety stage keeps them at least this far apart (m); both
+    /// from the ring's spacing (`drone_spacing_m`).
     gap_m: f64,
     link: LinkModel,
     obstacle_links: ObstacleLinks,
@@ -181,9 +183,7 @@ impl SwarmController {
             })?;
         let mut slots = Vec::with_capacity(followers);
         formation::slot_offsets(followers, params.separation, &mut slots);
-        let spacing = formation::min_spacing_m(followers, params.separation).min(params.separation);
-        let sep_m = cfg.drone_sep_frac * spacing;
-        let gap_m = (cfg.min_drone_gap_frac * spacing).max(cfg.min_drone_gap_floor_m);
+        let (sep_m, gap_m) = drone_spacing_m(&cfg, followers, params.separation, 1.0);
         let leader = Ref {
             p: leader_start_m,
             v: Vector2::zeros(),
@@ -288,6 +288,11 @@ impl SwarmController {
         )?;
         if pl != placement::Placement::AS_IS {
             self.ring = pl.apply(&self.ring);
+            // A shrunk ring's drones keep its own spacing, as placement
+            // measured it: repelled at the full ring's, its followers
+            // would hover out of their slots all the way.
+            (self.sep_m, self.gap_m) =
+                drone_spacing_m(&self.cfg, self.ring.len(), self.params.separation, pl.scale);
             self.slots = self.ring.clone();
             self.slots_prev = self.ring.clone();
             for (r, o) in self.followers.iter_mut().zip(&self.ring) {
@@ -688,6 +693,22 @@ struct Target {
     pos_m: Vector2<f64>,
     vel_mps: Vector2<f64>,
     waypoint: bool,
+}
+
+/// The references' repulsion distance and smallest gap (m) for `followers`
+/// on a ring of separation `separation_m` scaled by `scale`: fractions of
+/// the ring's closest spacing (`formation::min_spacing_m`, at most c), so
+/// the drone spacing follows c and shrinks with the ring (the gap never
+/// below `min_drone_gap_floor_m`).
+fn drone_spacing_m(
+    cfg: &ControlConfig,
+    followers: usize,
+    separation_m: f64,
+    scale: f64,
+) -> (f64, f64) {
+    let spacing = scale * formation::min_spacing_m(followers, separation_m).min(separation_m);
+    let gap = (cfg.min_drone_gap_frac * spacing).max(cfg.min_drone_gap_floor_m);
+    (cfg.drone_sep_frac * spacing, gap)
 }
 
 /// The keep-out disc the safety stage enforces around `o` for a drone at

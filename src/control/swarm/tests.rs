@@ -53,8 +53,21 @@ fn fly_with(
 ) -> Vec<TickOutput> {
     let start = Vector2::new(-1.5, 0.0);
     let mut ctl = SwarmController::new(params, n, ControlConfig::default(), start, 1.0).unwrap();
+    let goal = Vector2::new(1.5, 0.0);
+    fly_controller(&mut ctl, goal, obstacles, ticks, drones_follow)
+}
+
+/// Fly `ctl` toward `goal` in `arena()` from its start positions, the
+/// drones on their targets (`drones_follow`) or never leaving their starts.
+fn fly_controller(
+    ctl: &mut SwarmController,
+    goal: Vector2<f64>,
+    obstacles: &[ObstacleView],
+    ticks: usize,
+    drones_follow: bool,
+) -> Vec<TickOutput> {
     let a = arena();
-    let mut pos = hovering_at_start(&ctl, &a);
+    let mut pos = hovering_at_start(ctl, &a);
     let mut out = TickOutput::default();
     let mut all = Vec::new();
     for k in 0..ticks {
@@ -64,7 +77,7 @@ fn fly_with(
             dt_s: 1.0 / 48.0,
             leader: agent(pos[0]),
             followers: &followers,
-            goal_m: Vector2::new(1.5, 0.0),
+            goal_m: goal,
             obstacles,
             arena: &a,
         };
@@ -598,5 +611,46 @@ fn a_push_out_of_a_disc_never_carries_a_reference_across_the_line_beside_a_post(
             assert!(progress(&ctl, p) < 0.0, "crossed beside the post: {p:?}");
             assert!(ctl.discs[0].depth_m(p) <= ctl.discs[0].depth_m(from) + 1e-12);
         }
+    }
+}
+
+/// A ring shrunk to land by a wall keeps its own spacing: with the full
+/// ring's, the references repelled each other and the leader, and the
+/// followers hovered ~0.14 m out of their slots to the landing.
+#[test]
+fn a_ring_shrunk_for_clear_ground_lands_its_followers_on_its_slots() {
+    let params = ImpedanceParams {
+        mass: 4.1,
+        stiffness: 0.9,
+        damping: 2.0,
+        force: 0.2,
+        separation: 0.9,
+    };
+    let cfg = ControlConfig::default();
+    let a = arena();
+    let fence = Fence::new(&a, cfg.geofence_margin_m, cfg.ceiling_margin_m, 1.0);
+    let (start, goal) = (Vector2::new(-1.0, -1.0), Vector2::new(1.45, 1.45));
+    let ground = placement::Ground {
+        start_m: start,
+        goal_m: goal,
+        obstacles: &[],
+        fixed: &[],
+        names: &[],
+        fence: &fence,
+        gate: None,
+    };
+    let mut ctl = SwarmController::new(params, 2, cfg, start, 1.0)
+        .unwrap()
+        .with_clear_ground(&ground)
+        .unwrap();
+    let scale = ctl.placement().scale;
+    assert!(scale < 0.8, "the corner shrinks the ring: {scale}");
+    let slots = ctl.slot_offsets().to_vec();
+    let outs = fly_controller(&mut ctl, goal, &[], 48 * 30, true);
+    let pos = &outs.last().unwrap().targets_m;
+    assert!((pos[0].xy() - goal).norm() < 0.05, "{:?}", pos[0]);
+    for (p, o) in pos[1..].iter().zip(&slots) {
+        let off = (p.xy() - (pos[0].xy() + o)).norm();
+        assert!(off < 0.05, "a follower {off:.3} m off its slot");
     }
 }
