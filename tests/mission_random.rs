@@ -39,10 +39,12 @@ use gate_check::missed_gate;
 /// (m), in all but `LANDING_MISS_FRAC` of the flights; none lands further
 /// than `LANDING_SLOT_MAX_M` from it. (The misses measured: a follower
 /// crowded against the fence by its neighbours, mostly where the goal moves
-/// and the ring was placed for where the goal started.)
+/// and the ring was placed for where the goal started. Since a shrunk ring
+/// keeps its own spacing, 10 of the six seed sets' 3400 flights miss, the
+/// furthest by 0.84 m: the bounds were 2 % and 1.5 m before.)
 const LANDING_SLOT_M: f64 = 0.15;
-const LANDING_MISS_FRAC: f64 = 0.02;
-const LANDING_SLOT_MAX_M: f64 = 1.5;
+const LANDING_MISS_FRAC: f64 = 0.01;
+const LANDING_SLOT_MAX_M: f64 = 1.0;
 
 /// Retrieved parameters and scenario id for each distinct description.
 fn retrieve_all(descriptions: &[&str]) -> HashMap<String, (ImpedanceParams, String)> {
