@@ -478,15 +478,18 @@ fn search_box(
     let seeds: Vec<u64> = (0..u64::from(search.seeds.max(1)))
         .map(|k| seed * 1000 + k + 1)
         .collect();
-    let (mut evaluations, mut flown) = (0, 0);
+    let (mut evaluations, mut flights) = (0, 0);
     let mut eval = |us: &[[f64; 5]]| {
         let cands: Vec<ImpedanceParams> = us.iter().map(|u| params_at(b, *u)).collect();
         evaluations += cands.len();
-        flown += cands
+        let evals = evaluate_all(scene, kind, &cands, &seeds, pace);
+        // Those below the pace were not flown: count what was.
+        flights += evals
             .iter()
-            .filter(|p| !pace || pace_shortfall_mps(kind, p) == 0.0)
-            .count();
-        evaluate_all(scene, kind, &cands, &seeds, pace)
+            .flat_map(|e| &e.sizes)
+            .map(|s| s.flights as usize)
+            .sum::<usize>();
+        evals
     };
     let halton_from = |first: usize, count: usize| -> Vec<[f64; 5]> {
         (first as u64..(first + count) as u64)
@@ -506,7 +509,6 @@ fn search_box(
         better_of(&mut best_u, &mut best, more.into_iter().zip(evals));
         refine(&mut best_u, &mut best, search.refine_rounds, &mut eval);
     }
-    let flights = flown * FOLLOWERS.len() * seeds.len();
     Tuned {
         best,
         paced: pace,
