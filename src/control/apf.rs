@@ -8,15 +8,16 @@
 //! blocks the way (narrow passages), a tangential circulation around
 //! blocking obstacles and a GNRON form near the goal (local minima, goals
 //! beside obstacles), the attraction aimed at a wavefront planner's carrot
-//! when the goal is out of sight (pockets), a stall detector that flips the
+//! when the goal is out of sight (pockets), a way that also keeps the
+//! followers' slots off people (small rings), a stall detector that flips the
 //! circulation and wall-follows, and the speed profile (cruise cap, braking
 //! to the goal). Owns the planner's memory (circulation sides, stall window,
 //! wavefront grids); never touches followers.
 
 use super::config::tuning::{
     DETOUR_FACTOR, DETOUR_M, D_MIN_M, ESCAPE_ATTRACTION, ESCAPE_TANGENT, GUARD_PUSH_OUT_PER_S,
-    PLAN_SLACK_TIGHT_M, PLAN_SLACK_WIDE_M, REPLAN_GOAL_MOVE_M, REPLAN_S, STALL_MIN_CAP_MPS,
-    STILL_MPS, SWEEP_MAX_S, SWEEP_STEP_S,
+    PLAN_SLACK_TIGHT_M, PLAN_SLACK_WIDE_M, REPLAN_GOAL_MOVE_M, REPLAN_S, RING_MAX_SLOTS,
+    RING_SLACK_M, STALL_MIN_CAP_MPS, STILL_MPS, SWEEP_MAX_S, SWEEP_STEP_S,
 };
 use super::config::ControlConfig;
 use super::nav::{Blocker, NavGrid, Wall};
@@ -135,6 +136,10 @@ pub struct LeaderInput<'a> {
     /// needs, when a walker's way is swept (`fill_blockers`).
     pub cruise_mps: f64,
     pub extent_m: f64,
+    /// The followers' slots round the leader (offsets, m): the planner
+    /// looks first for a way on which none of them runs into a person
+    /// (`RING_MAX_SLOTS`).
+    pub ring_m: &'a [Vector2<f64>],
 }
 
 /// The leader's planner memory.
@@ -161,6 +166,10 @@ pub struct LeaderPlanner {
     nav_tight: NavGrid,
     nav_passage: NavGrid,
     passage_planned: bool,
+    /// The roomy field with every person's disc also round each place the
+    /// leader would put a follower's slot on it (planned only for a ring of at most `RING_MAX_SLOTS`).
+    nav_ring: NavGrid,
+    ring_planned: bool,
     blockers: Vec<Blocker>,
     planned_at_s: f64,
     planned_goal_m: Vector2<f64>,
@@ -299,6 +308,14 @@ impl LeaderPlanner {
         fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_WIDE_M, false);
         self.nav_wide
             .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
+        self.ring_planned = !inp.ring_m.is_empty() && inp.ring_m.len() <= RING_MAX_SLOTS;
+        if self.ring_planned {
+            self.ring_planned = add_ring_blockers(&mut self.blockers, cfg, inp);
+            if self.ring_planned {
+                self.nav_ring
+                    .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
+            }
+        }
         fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_TIGHT_M, false);
         self.nav_tight
             .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
@@ -329,6 +346,13 @@ impl LeaderPlanner {
     fn carrot(&self, p: Vector2<f64>, goal_m: Vector2<f64>) -> Option<Vector2<f64>> {
         let tight = self.way().cost_m(p);
         let wide = self.nav_wide.cost_m(p);
+        if self.ring_planned {
+            if let (Some(r), Some(w)) = (self.nav_ring.cost_m(p), wide) {
+                if r <= DETOUR_FACTOR * w + DETOUR_M {
+                    return self.nav_ring.carrot(p, goal_m);
+                }
+            }
+        }
         let use_wide = match (wide, tight) {
             (Some(w), Some(t)) => w <= DETOUR_FACTOR * t + DETOUR_M,
             (Some(_), None) => true,
@@ -365,6 +389,38 @@ impl LeaderPlanner {
         self.window_dist0_m = dist_m;
         self.window_goal_m = goal_m;
     }
+}
+
+/// Add to `out` each person's disc (its margin, + `RING_SLACK_M` for a
+/// standing one) round each place where the leader would put a follower's
+/// slot on it: the leader at `person − offset`. A walker's disc is where it
+/// is now, without its way ahead (it walks on before the slot gets there;
+/// the way ahead is the leader's own sweep, `fill_blockers`). None round
+/// where the leader already is (its slot is there already; the follower's
+/// own detour takes it round). False when none was added.
+fn add_ring_blockers(out: &mut Vec<Blocker>, cfg: &ControlConfig, inp: &LeaderInput) -> bool {
+    let n0 = out.len();
+    for o in inp.obstacles {
+        if o.kind != ObstacleKind::Soft {
+            continue;
+        }
+        let slack_m = if o.vel_mps.norm() > STILL_MPS {
+            0.0
+        } else {
+            RING_SLACK_M
+        };
+        let radius_m = o.radius_m + cfg.margin_m(o.kind) + slack_m;
+        for off in inp.ring_m {
+            let c = o.pos_m - off;
+            if (c - inp.pos_m).norm() > radius_m + 0.1 {
+                out.push(Blocker {
+                    centre_m: c,
+                    radius_m,
+                });
+            }
+        }
+    }
+    out.len() > n0
 }
 
 /// The planner's discs: each obstacle inflated by its margin + `slack_m`
@@ -461,6 +517,7 @@ pub(crate) mod tests {
             walls: &[],
             cruise_mps: 1.0,
             extent_m: 0.0,
+            ring_m: &[],
         }
     }
 
@@ -512,6 +569,36 @@ pub(crate) mod tests {
         let v = pl.desired_velocity(&cfg, &inp);
         assert!(v.norm() > 0.5, "it flies on: {v:?}");
         assert!(v.y < -0.1, "it heads for the walker's back (-y): {v:?}");
+    }
+
+    /// A follower's slot is kept off a standing person, not only the
+    /// leader: the leader moves its ring away from a person its own way clears.
+    #[test]
+    fn a_standing_person_is_kept_off_the_followers_slots() {
+        let cfg = ControlConfig::default();
+        let f = fence();
+        // A person 1 m beside the way from (-2, 0) to (2, 0): clear of the
+        // leader's own discs, but a follower 0.7 m to its left would fly
+        // 0.3 m from the person's centre.
+        let person = ObstacleView::new(
+            Vector2::new(0.0, 1.0),
+            Vector2::zeros(),
+            0.25,
+            ObstacleKind::Soft,
+        );
+        let obs = [person];
+        let ring = [Vector2::new(0.0, 0.7), Vector2::new(0.0, -0.7)];
+        let mut inp = input(Vector2::new(-2.0, 0.0), &obs, &f);
+        (inp.cruise_mps, inp.extent_m, inp.speed_cap_mps) = (0.6, 0.7, 0.6);
+        let v = LeaderPlanner::new().desired_velocity(&cfg, &inp);
+        assert!(v.y.abs() < 0.05, "alone, the leader flies straight: {v:?}");
+        inp.ring_m = &ring;
+        let v = LeaderPlanner::new().desired_velocity(&cfg, &inp);
+        assert!(v.norm() > 0.5, "it flies on: {v:?}");
+        assert!(
+            v.y < -0.1,
+            "it moves the ring away from the person (-y): {v:?}"
+        );
     }
 
     /// The walker's way is blocked only where the swarm would meet it: up

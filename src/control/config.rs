@@ -412,6 +412,20 @@ pub mod tuning {
     /// The roomy way is taken unless it is longer than this × the tight way + `DETOUR_M`.
     pub const DETOUR_FACTOR: f64 = 1.3;
     pub const DETOUR_M: f64 = 0.5;
+    /// The leader first looks for a way on which no follower's slot comes
+    /// within a person's margin (+ `RING_SLACK_M`, m, for a standing one):
+    /// the roomy field with each person's disc also round each place the
+    /// leader would put a slot on it (`apf::add_ring_blockers`), taken
+    /// unless it is longer than `DETOUR_FACTOR` × the roomy way +
+    /// `DETOUR_M`. A follower whose slot ran into a person took the long
+    /// way round it at a person's pace, or was cut off behind a walker, and
+    /// the leader waited for it (real-flight room 1 of 16: 19.1 s; rooms
+    /// 27, 28 and 43 of 64: 24.1, 22.2 and 18.4 s). Planned only for rings
+    /// of at most `RING_MAX_SLOTS` followers: a bigger ring covers so much
+    /// ground that some slot always meets a person, and its discs
+    /// (followers × people) would cost more than the rest of the plan.
+    pub const RING_SLACK_M: f64 = 0.3;
+    pub const RING_MAX_SLOTS: usize = 8;
     /// The velocity guard pushes a reference already inside a keep-out
     /// circle back out at this rate × its depth (1/s): out of a 5 cm
     /// intrusion at 0.1 m/s, gently, so the push cannot throw it into the

@@ -73,6 +73,7 @@ impl SwarmController {
                 walls,
                 cruise_mps: self.cruise_mps,
                 extent_m: self.ring.iter().map(|o| o.norm()).fold(0.0, f64::max),
+                ring_m: &self.slots,
             },
         );
         // The planned velocity is the state (acceleration-limited); the
