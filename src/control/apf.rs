@@ -16,8 +16,8 @@
 
 use super::config::tuning::{
     DETOUR_FACTOR, DETOUR_M, D_MIN_M, ESCAPE_ATTRACTION, ESCAPE_TANGENT, GUARD_PUSH_OUT_PER_S,
-    PLAN_SLACK_TIGHT_M, PLAN_SLACK_WIDE_M, REPLAN_GOAL_MOVE_M, REPLAN_S, RING_MAX_SLOTS,
-    RING_SLACK_M, STALL_MIN_CAP_MPS, STILL_MPS, SWEEP_MAX_S, SWEEP_STEP_S,
+    PLAN_LEADER_CLEAR_M, PLAN_SLACK_TIGHT_M, PLAN_SLACK_WIDE_M, REPLAN_GOAL_MOVE_M, REPLAN_S,
+    RING_MAX_SLOTS, RING_SLACK_M, STALL_MIN_CAP_MPS, STILL_MPS, SWEEP_MAX_S, SWEEP_STEP_S,
 };
 use super::config::ControlConfig;
 use super::nav::{Blocker, NavGrid, Wall};
@@ -308,13 +308,11 @@ impl LeaderPlanner {
         fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_WIDE_M, false);
         self.nav_wide
             .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
-        self.ring_planned = !inp.ring_m.is_empty() && inp.ring_m.len() <= RING_MAX_SLOTS;
+        self.ring_planned =
+            inp.ring_m.len() <= RING_MAX_SLOTS && add_ring_blockers(&mut self.blockers, cfg, inp);
         if self.ring_planned {
-            self.ring_planned = add_ring_blockers(&mut self.blockers, cfg, inp);
-            if self.ring_planned {
-                self.nav_ring
-                    .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
-            }
+            self.nav_ring
+                .plan(inp.fence, &self.blockers, inp.walls, inp.goal_m);
         }
         fill_blockers(&mut self.blockers, cfg, inp, PLAN_SLACK_TIGHT_M, false);
         self.nav_tight
@@ -412,15 +410,25 @@ fn add_ring_blockers(out: &mut Vec<Blocker>, cfg: &ControlConfig, inp: &LeaderIn
         let radius_m = o.radius_m + cfg.margin_m(o.kind) + slack_m;
         for off in inp.ring_m {
             let c = o.pos_m - off;
-            if (c - inp.pos_m).norm() > radius_m + 0.1 {
-                out.push(Blocker {
-                    centre_m: c,
-                    radius_m,
-                });
-            }
+            push_clear_of_leader(out, inp.pos_m, c, radius_m);
         }
     }
     out.len() > n0
+}
+
+/// Push a disc the planner adds for what is to come (a walker's way, a
+/// slot's place) unless it covers the leader, with `PLAN_LEADER_CLEAR_M` to
+/// spare: the leader is already there, and a disc on it would leave the
+/// field no way out.
+fn push_clear_of_leader(
+    out: &mut Vec<Blocker>,
+    leader_m: Vector2<f64>,
+    centre_m: Vector2<f64>,
+    radius_m: f64,
+) {
+    if (centre_m - leader_m).norm() > radius_m + PLAN_LEADER_CLEAR_M {
+        out.push(Blocker { centre_m, radius_m });
+    }
 }
 
 /// The planner's discs: each obstacle inflated by its margin + `slack_m`
@@ -465,11 +473,8 @@ fn fill_blockers(
             if arrive_s + clear_s < ahead_s {
                 break; // from here on the swarm is past before the walker comes
             }
-            if arrive_s < ahead_s + clear_s && (c - inp.pos_m).norm() > radius_m + 0.1 {
-                out.push(Blocker {
-                    centre_m: c,
-                    radius_m,
-                });
+            if arrive_s < ahead_s + clear_s {
+                push_clear_of_leader(out, inp.pos_m, c, radius_m);
             }
             ahead_s += step_s;
         }

@@ -409,6 +409,10 @@ pub mod tuning {
     /// the swarm is passed in front well within it.
     pub const SWEEP_MAX_S: f64 = 15.0;
     pub const SWEEP_STEP_S: f64 = 0.5;
+    /// A disc the planner adds ahead (a walker's way, a follower's slot's
+    /// place) is left out where it reaches within this of the leader (m):
+    /// the leader is there already.
+    pub const PLAN_LEADER_CLEAR_M: f64 = 0.1;
     /// The roomy way is taken unless it is longer than this × the tight way + `DETOUR_M`.
     pub const DETOUR_FACTOR: f64 = 1.3;
     pub const DETOUR_M: f64 = 0.5;
